@@ -1,0 +1,132 @@
+//! The one error type of igmn-core.
+//!
+//! Every fallible operation returns [`Result`]. An operation that fails leaves the model exactly as
+//! it was before the call: learning validates and scores first and mutates only afterwards.
+
+use thiserror::Error;
+
+/// Everything that can go wrong in igmn-core, each variant with the data a caller needs to act.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum IgmnError {
+    /// The network was configured without any region.
+    #[error("a network needs at least one region")]
+    NoRegions,
+    /// A region has dimension zero.
+    #[error("region `{region}` has dimension 0")]
+    EmptyRegion {
+        /// Name of the offending region.
+        region: String,
+    },
+    /// Two regions share a name.
+    #[error("region name `{0}` is used twice")]
+    DuplicateRegion(String),
+    /// A region's min and max lists have different lengths.
+    #[error("region `{region}`: {mins} minimums but {maxs} maximums")]
+    RangeLength {
+        /// Name of the offending region.
+        region: String,
+        /// Number of minimums given.
+        mins: usize,
+        /// Number of maximums given.
+        maxs: usize,
+    },
+    /// A domain is empty, inverted or not finite (σ_ini would be zero, negative or NaN).
+    #[error("region `{region}`, dimension {index}: range [{min}, {max}] is empty or not finite")]
+    DegenerateRange {
+        /// Name of the offending region.
+        region: String,
+        /// Index of the dimension inside the region.
+        index: usize,
+        /// The minimum given.
+        min: f64,
+        /// The maximum given.
+        max: f64,
+    },
+    /// A configuration parameter is outside its domain.
+    #[error("invalid parameter `{name}` = {value}: {reason}")]
+    InvalidParameter {
+        /// Parameter name, as in the config struct.
+        name: &'static str,
+        /// The rejected value.
+        value: f64,
+        /// What the domain is.
+        reason: &'static str,
+    },
+    /// A vector has the wrong number of elements.
+    #[error("dimension mismatch: expected {expected} values, got {got}")]
+    DimensionMismatch {
+        /// Number of values the operation needs.
+        expected: usize,
+        /// Number of values given.
+        got: usize,
+    },
+    /// An input value is NaN or infinite.
+    #[error("input value at index {index} is not finite ({value})")]
+    NonFinite {
+        /// Index into the input slice.
+        index: usize,
+        /// The value found.
+        value: f64,
+    },
+    /// A region name that the network does not have.
+    #[error("unknown region `{0}`")]
+    UnknownRegion(String),
+    /// A region index beyond the network's regions.
+    #[error("region index {index} out of range (the network has {count} regions)")]
+    RegionIndex {
+        /// The index given.
+        index: usize,
+        /// Number of regions.
+        count: usize,
+    },
+    /// A region listed twice, or both as given and as target.
+    #[error("region `{0}` appears twice (a region cannot be recalled from itself)")]
+    RegionOverlap(String),
+    /// Recall or posterior needs at least one target region.
+    #[error("nothing to recall: the target set is empty")]
+    NoTarget,
+    /// The operation needs at least one component.
+    #[error("the network has no components yet")]
+    EmptyModel,
+    /// A component id that is not (or no longer) in the network.
+    #[error("no component with id {0}")]
+    UnknownComponent(u64),
+    /// A matrix supplied by the caller (or found in a file) is not symmetric positive definite.
+    #[error("matrix of {what} is not symmetric positive definite")]
+    NotPositiveDefinite {
+        /// What the matrix is.
+        what: String,
+    },
+    /// Arithmetic overflowed for an input that is finite but extreme; nothing was changed.
+    #[error("numerical failure: {0}")]
+    Numerical(String),
+    /// A model file is not an igmn model, has an unknown version, is truncated or corrupt.
+    #[error("corrupt or unsupported model file: {0}")]
+    CorruptModel(String),
+    /// Reading or writing a model file failed.
+    #[error("i/o error: {0}")]
+    Io(String),
+}
+
+impl From<std::io::Error> for IgmnError {
+    fn from(e: std::io::Error) -> Self {
+        IgmnError::Io(e.to_string())
+    }
+}
+
+/// Result type of igmn-core.
+pub type Result<T> = std::result::Result<T, IgmnError>;
+
+/// Checks that `values` has length `expected` and only finite entries.
+pub(crate) fn check_vector(values: &[f64], expected: usize) -> Result<()> {
+    if values.len() != expected {
+        return Err(IgmnError::DimensionMismatch {
+            expected,
+            got: values.len(),
+        });
+    }
+    if let Some((index, &value)) = values.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        return Err(IgmnError::NonFinite { index, value });
+    }
+    Ok(())
+}

@@ -1,0 +1,287 @@
+//! Small dense kernels on row-major `n × n` slices.
+//!
+//! These are the per-sample hot loops of the fast engine. They are plain scalar loops (which the
+//! compiler vectorises) rather than faer calls because at the robot dimensions (D = 2…11) a call
+//! into a general matrix library costs more than the arithmetic; `docs/bench/core.md` shows both.
+//! They also use no fused multiply-add and no runtime CPU dispatch, so results are bit-identical
+//! across machines, which faer does not promise for its SIMD paths.
+
+/// `out = m · x` for a symmetric `n × n` matrix `m` (row-major).
+#[inline]
+pub(crate) fn sym_matvec(m: &[f64], x: &[f64], out: &mut [f64]) {
+    let n = x.len();
+    debug_assert_eq!(m.len(), n * n);
+    for (i, o) in out.iter_mut().enumerate().take(n) {
+        *o = dot(&m[i * n..(i + 1) * n], x);
+    }
+}
+
+/// Dot product with four independent accumulators (fixed order, so deterministic).
+#[inline]
+pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut s = [0.0f64; 4];
+    let chunks = n / 4;
+    for c in 0..chunks {
+        let i = 4 * c;
+        s[0] += a[i] * b[i];
+        s[1] += a[i + 1] * b[i + 1];
+        s[2] += a[i + 2] * b[i + 2];
+        s[3] += a[i + 3] * b[i + 3];
+    }
+    let mut tail = 0.0;
+    for i in 4 * chunks..n {
+        tail += a[i] * b[i];
+    }
+    (s[0] + s[1]) + (s[2] + s[3]) + tail
+}
+
+/// `m ← (m − s · u uᵀ) · scale`, keeping exact symmetry (u_i u_j = u_j u_i in floating point).
+#[inline]
+pub(crate) fn rank_one_scaled(m: &mut [f64], u: &[f64], s: f64, scale: f64) {
+    let n = u.len();
+    debug_assert_eq!(m.len(), n * n);
+    for (i, row) in m.chunks_exact_mut(n).enumerate() {
+        let sui = s * u[i];
+        for (x, &uj) in row.iter_mut().zip(u) {
+            *x = (*x - sui * uj) * scale;
+        }
+    }
+}
+
+/// In-place lower Cholesky factorisation of a symmetric positive-definite matrix (row-major).
+/// Returns `false` (and leaves garbage) when the matrix is not numerically positive definite.
+/// The upper triangle is zeroed so the slice holds exactly `L`.
+pub(crate) fn cholesky_in_place(m: &mut [f64], n: usize) -> bool {
+    debug_assert_eq!(m.len(), n * n);
+    for j in 0..n {
+        let mut d = m[j * n + j];
+        for k in 0..j {
+            d -= m[j * n + k] * m[j * n + k];
+        }
+        if !(d > 0.0) || !d.is_finite() {
+            return false;
+        }
+        let d = d.sqrt();
+        m[j * n + j] = d;
+        for i in j + 1..n {
+            let mut s = m[i * n + j];
+            for k in 0..j {
+                s -= m[i * n + k] * m[j * n + k];
+            }
+            m[i * n + j] = s / d;
+        }
+        for k in j + 1..n {
+            m[j * n + k] = 0.0;
+        }
+    }
+    true
+}
+
+/// `log|A|` from its Cholesky factor `L` (A = L Lᵀ).
+#[inline]
+pub(crate) fn chol_logdet(l: &[f64], n: usize) -> f64 {
+    let mut s = 0.0;
+    for i in 0..n {
+        s += l[i * n + i].ln();
+    }
+    2.0 * s
+}
+
+/// Solves `L Lᵀ x = b` in place.
+pub(crate) fn chol_solve(l: &[f64], n: usize, b: &mut [f64]) {
+    for i in 0..n {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= l[i * n + k] * b[k];
+        }
+        b[i] = s / l[i * n + i];
+    }
+    for i in (0..n).rev() {
+        let mut s = b[i];
+        for k in i + 1..n {
+            s -= l[k * n + i] * b[k];
+        }
+        b[i] = s / l[i * n + i];
+    }
+}
+
+/// `out = (L Lᵀ)⁻¹`, symmetric, from the Cholesky factor.
+pub(crate) fn chol_inverse(l: &[f64], n: usize, out: &mut [f64]) {
+    let mut col = vec![0.0; n];
+    for j in 0..n {
+        col.iter_mut().for_each(|c| *c = 0.0);
+        col[j] = 1.0;
+        chol_solve(l, n, &mut col);
+        for i in 0..n {
+            out[i * n + j] = col[i];
+        }
+    }
+    // Symmetrise: the two triangles come from different solves.
+    for i in 0..n {
+        for j in i + 1..n {
+            let v = 0.5 * (out[i * n + j] + out[j * n + i]);
+            out[i * n + j] = v;
+            out[j * n + i] = v;
+        }
+    }
+}
+
+/// Copies the sub-matrix `m[rows, cols]` of an `n × n` row-major matrix into `out`.
+#[inline]
+pub(crate) fn gather(m: &[f64], n: usize, rows: &[usize], cols: &[usize], out: &mut [f64]) {
+    let nc = cols.len();
+    for (r, &i) in rows.iter().enumerate() {
+        for (c, &j) in cols.iter().enumerate() {
+            out[r * nc + c] = m[i * n + j];
+        }
+    }
+}
+
+/// Inverse of a symmetric positive-definite matrix, or `None`.
+pub(crate) fn spd_inverse(m: &[f64], n: usize) -> Option<Vec<f64>> {
+    let mut l = m.to_vec();
+    if !cholesky_in_place(&mut l, n) {
+        return None;
+    }
+    let mut out = vec![0.0; n * n];
+    chol_inverse(&l, n, &mut out);
+    Some(out)
+}
+
+/// `true` when `m` is exactly symmetric, finite, and admits a Cholesky factorisation.
+pub(crate) fn is_spd(m: &[f64], n: usize) -> bool {
+    if m.len() != n * n || m.iter().any(|v| !v.is_finite()) {
+        return false;
+    }
+    for i in 0..n {
+        for j in i + 1..n {
+            let (a, b) = (m[i * n + j], m[j * n + i]);
+            if (a - b).abs() > 1e-9 * (a.abs().max(b.abs())).max(f64::MIN_POSITIVE) {
+                return false;
+            }
+        }
+    }
+    let mut l = m.to_vec();
+    cholesky_in_place(&mut l, n)
+}
+
+/// faer versions of the two fast-engine kernels, kept for the benchmark's comparison.
+pub(crate) mod faer_kernels {
+    use faer::{Accum, MatMut, MatRef, Par};
+
+    /// `out = m · x` through faer's matrix–vector product.
+    pub(crate) fn sym_matvec(m: &[f64], x: &[f64], out: &mut [f64]) {
+        let n = x.len();
+        let a = MatRef::from_column_major_slice(m, n, n);
+        let xv = MatRef::from_column_major_slice(x, n, 1);
+        let o = MatMut::from_column_major_slice_mut(out, n, 1);
+        faer::linalg::matmul::matmul(o, Accum::Replace, a, xv, 1.0, Par::Seq);
+    }
+
+    /// `m ← (m − s · u uᵀ) · scale` through faer's rank-one (outer-product) accumulation.
+    pub(crate) fn rank_one_scaled(m: &mut [f64], u: &[f64], s: f64, scale: f64) {
+        let n = u.len();
+        let uv = MatRef::from_column_major_slice(u, n, 1);
+        let ut = MatRef::from_row_major_slice(u, 1, n);
+        let mut a = MatMut::from_column_major_slice_mut(m, n, n);
+        faer::linalg::matmul::matmul(a.as_mut(), Accum::Add, uv, ut, -s, Par::Seq);
+        for j in 0..n {
+            for i in 0..n {
+                a[(i, j)] *= scale;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spd(n: usize) -> Vec<f64> {
+        // A = B Bᵀ + n I with a fixed B.
+        let b: Vec<f64> = (0..n * n)
+            .map(|k| ((k * 7 + 3) % 11) as f64 / 5.0 - 1.0)
+            .collect();
+        let mut a = vec![0.0; n * n];
+        for i in 0..n {
+            for j in 0..n {
+                let mut s = 0.0;
+                for k in 0..n {
+                    s += b[i * n + k] * b[j * n + k];
+                }
+                a[i * n + j] = s + if i == j { n as f64 } else { 0.0 };
+            }
+        }
+        a
+    }
+
+    #[test]
+    fn cholesky_reconstructs_and_inverts() {
+        for n in 1..8 {
+            let a = spd(n);
+            let mut l = a.clone();
+            assert!(cholesky_in_place(&mut l, n));
+            for i in 0..n {
+                for j in 0..n {
+                    let s: f64 = (0..n).map(|k| l[i * n + k] * l[j * n + k]).sum();
+                    assert!((s - a[i * n + j]).abs() < 1e-10);
+                }
+            }
+            let inv = spd_inverse(&a, n).unwrap();
+            for i in 0..n {
+                for j in 0..n {
+                    let s: f64 = (0..n).map(|k| a[i * n + k] * inv[k * n + j]).sum();
+                    let want = if i == j { 1.0 } else { 0.0 };
+                    assert!((s - want).abs() < 1e-10, "n={n} ({i},{j}) {s}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn cholesky_rejects_indefinite() {
+        let mut m = vec![1.0, 2.0, 2.0, 1.0];
+        assert!(!cholesky_in_place(&mut m, 2));
+        assert!(!is_spd(&[1.0, 0.0, 0.0, -1.0], 2));
+        assert!(!is_spd(&[1.0, 0.5, 0.4, 1.0], 2), "asymmetric");
+    }
+
+    #[test]
+    fn scalar_and_faer_kernels_agree() {
+        let n = 9;
+        let a = spd(n);
+        let x: Vec<f64> = (0..n).map(|i| (i as f64).sin()).collect();
+        let (mut y1, mut y2) = (vec![0.0; n], vec![0.0; n]);
+        sym_matvec(&a, &x, &mut y1);
+        faer_kernels::sym_matvec(&a, &x, &mut y2);
+        for (p, q) in y1.iter().zip(&y2) {
+            assert!((p - q).abs() < 1e-12);
+        }
+        let (mut m1, mut m2) = (a.clone(), a.clone());
+        rank_one_scaled(&mut m1, &x, 0.3, 1.7);
+        faer_kernels::rank_one_scaled(&mut m2, &x, 0.3, 1.7);
+        for (p, q) in m1.iter().zip(&m2) {
+            assert!((p - q).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn solve_matches_inverse() {
+        let n = 5;
+        let a = spd(n);
+        let mut l = a.clone();
+        assert!(cholesky_in_place(&mut l, n));
+        let mut b: Vec<f64> = (0..n).map(|i| i as f64 - 2.0).collect();
+        let orig = b.clone();
+        chol_solve(&l, n, &mut b);
+        let mut back = vec![0.0; n];
+        sym_matvec(&a, &b, &mut back);
+        for (p, q) in back.iter().zip(&orig) {
+            assert!((p - q).abs() < 1e-12);
+        }
+        let det_direct = chol_logdet(&l, n);
+        assert!(det_direct.is_finite());
+    }
+}

@@ -1,0 +1,183 @@
+//! Persistence: a versioned, checksummed file holding the configuration and every component.
+//!
+//! Layout: `MAGIC` (8 bytes) · format version (u32 LE) · payload length (u64 LE) · payload
+//! (bincode 2, serde, standard config) · FNV-1a 64 checksum of the payload (u64 LE).
+//! Loading validates everything — header, length, checksum, configuration, dimensions, finite
+//! values, symmetric positive-definite matrices, consistent log-determinants — and returns
+//! [`IgmnError::CorruptModel`] for any defect; it never panics on a damaged file. All state that
+//! influences later learning is saved, so save → load → learn equals never having saved, bit for bit.
+
+use std::io::Write;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::component::Component;
+use crate::config::IgmnConfig;
+use crate::error::{IgmnError, Result};
+use crate::linalg;
+use crate::network::{Igmn, Stats};
+
+/// First bytes of every model file.
+pub const MAGIC: [u8; 8] = *b"IGMN-RS\0";
+/// Current file format version.
+pub const FORMAT_VERSION: u32 = 1;
+/// Largest payload accepted (guards allocation on a corrupt length field).
+const MAX_PAYLOAD: u64 = 1 << 34;
+
+#[derive(Serialize, Deserialize)]
+struct ModelFile {
+    config: IgmnConfig,
+    components: Vec<Component>,
+    next_id: u64,
+    stats: Stats,
+}
+
+fn corrupt(msg: impl Into<String>) -> IgmnError {
+    IgmnError::CorruptModel(msg.into())
+}
+
+fn fnv1a(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+impl Igmn {
+    /// Serialises the whole network into bytes.
+    pub fn to_bytes(&self) -> Result<Vec<u8>> {
+        let file = ModelFile {
+            config: self.cfg.raw().clone(),
+            components: self.comps.clone(),
+            next_id: self.next_id,
+            stats: self.stats.clone(),
+        };
+        let payload = bincode::serde::encode_to_vec(&file, bincode::config::standard())
+            .map_err(|e| IgmnError::Io(format!("encoding the model: {e}")))?;
+        let mut out = Vec::with_capacity(payload.len() + 28);
+        out.extend_from_slice(&MAGIC);
+        out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+        out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+        out.extend_from_slice(&payload);
+        out.extend_from_slice(&fnv1a(&payload).to_le_bytes());
+        Ok(out)
+    }
+
+    /// Reads a network from bytes written by [`Igmn::to_bytes`], validating everything.
+    pub fn from_bytes(bytes: &[u8]) -> Result<Igmn> {
+        if bytes.len() < 20 {
+            return Err(corrupt("file too short for the header"));
+        }
+        if bytes[..8] != MAGIC {
+            return Err(corrupt("not an igmn-rs model (bad magic)"));
+        }
+        let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
+        if version != FORMAT_VERSION {
+            return Err(corrupt(format!(
+                "format version {version}, this build reads version {FORMAT_VERSION}"
+            )));
+        }
+        let len = u64::from_le_bytes(bytes[12..20].try_into().expect("8 bytes"));
+        if len > MAX_PAYLOAD || (bytes.len() as u64) != 20 + len + 8 {
+            return Err(corrupt(format!(
+                "truncated or padded: header says {len} payload bytes, file has {}",
+                bytes.len()
+            )));
+        }
+        let payload = &bytes[20..20 + len as usize];
+        let sum = u64::from_le_bytes(bytes[20 + len as usize..].try_into().expect("8 bytes"));
+        if fnv1a(payload) != sum {
+            return Err(corrupt("checksum mismatch"));
+        }
+        let (file, used): (ModelFile, usize) =
+            bincode::serde::decode_from_slice(payload, bincode::config::standard())
+                .map_err(|e| corrupt(format!("decoding: {e}")))?;
+        if used != payload.len() {
+            return Err(corrupt("trailing bytes after the model"));
+        }
+        validate(file)
+    }
+
+    /// Writes the network to `path` atomically (temporary file in the same folder, then rename),
+    /// so a failure never leaves a half-written model behind.
+    pub fn save(&self, path: impl AsRef<Path>) -> Result<()> {
+        let path = path.as_ref();
+        let bytes = self.to_bytes()?;
+        let dir = path.parent().filter(|p| !p.as_os_str().is_empty());
+        let name = path
+            .file_name()
+            .ok_or_else(|| IgmnError::Io(format!("{}: not a file path", path.display())))?;
+        let tmp_name = format!(".{}.tmp-{}", name.to_string_lossy(), std::process::id());
+        let tmp = match dir {
+            Some(d) => d.join(tmp_name),
+            None => Path::new(&tmp_name).to_path_buf(),
+        };
+        let result = (|| -> std::io::Result<()> {
+            let mut f = std::fs::File::create(&tmp)?;
+            f.write_all(&bytes)?;
+            f.sync_all()?;
+            std::fs::rename(&tmp, path)
+        })();
+        if let Err(e) = result {
+            let _ = std::fs::remove_file(&tmp);
+            return Err(IgmnError::Io(format!("writing {}: {e}", path.display())));
+        }
+        Ok(())
+    }
+
+    /// Reads a network from a file written by [`Igmn::save`].
+    pub fn load(path: impl AsRef<Path>) -> Result<Igmn> {
+        let path = path.as_ref();
+        let bytes = std::fs::read(path)
+            .map_err(|e| IgmnError::Io(format!("reading {}: {e}", path.display())))?;
+        Igmn::from_bytes(&bytes)
+    }
+}
+
+fn validate(file: ModelFile) -> Result<Igmn> {
+    let cfg = file
+        .config
+        .check()
+        .map_err(|e| corrupt(format!("invalid configuration: {e}")))?;
+    let d = cfg.dim();
+    let mut ids = std::collections::BTreeSet::new();
+    for (j, c) in file.components.iter().enumerate() {
+        let bad = |what: &str| corrupt(format!("component {j}: {what}"));
+        if !ids.insert(c.id) || c.id >= file.next_id {
+            return Err(bad("duplicate or out-of-range id"));
+        }
+        if c.mean.len() != d || c.mat.len() != d * d {
+            return Err(bad("wrong dimension"));
+        }
+        if c.mean.iter().chain(&c.mat).any(|v| !v.is_finite()) || !c.log_det.is_finite() {
+            return Err(bad("non-finite value"));
+        }
+        if !(c.sp > 0.0 && c.sp.is_finite()) || c.age == 0 {
+            return Err(bad("sp must be positive, age at least 1"));
+        }
+        if c.since_refresh > file.config.refresh_every {
+            return Err(bad("refresh counter beyond its period"));
+        }
+        if !linalg::is_spd(&c.mat, d) {
+            return Err(bad("matrix is not symmetric positive definite"));
+        }
+        let mut l = c.mat.clone();
+        linalg::cholesky_in_place(&mut l, d);
+        let fresh = match file.config.engine {
+            crate::config::Engine::Fast => -linalg::chol_logdet(&l, d),
+            crate::config::Engine::Naive => linalg::chol_logdet(&l, d),
+        };
+        if (fresh - c.log_det).abs() > 1e-6 * fresh.abs().max(1.0) {
+            return Err(bad("log-determinant does not match the matrix"));
+        }
+    }
+    Ok(Igmn::from_parts(
+        cfg,
+        file.components,
+        file.next_id,
+        file.stats,
+    ))
+}
