@@ -12,6 +12,9 @@ use serde::{Deserialize, Serialize};
 use crate::config::{Engine, Kernel, UpdateForm};
 use crate::linalg;
 
+/// Threshold of ω·(1 + d²) under which a covariance update is skipped as negligible.
+pub(crate) const NEGLIGIBLE: f64 = 8.673_617_379_884_035e-19; // 2⁻⁶⁰
+
 /// ln(2π).
 pub(crate) const LN_2PI: f64 = 1.837_877_066_409_345_5;
 
@@ -143,6 +146,13 @@ impl Component {
             *m += omega * ei;
         }
         let (a, b) = update_coefficients(form, omega);
+        // A negligible update: with ω·(1 + d²) below 2⁻⁶⁰ every element of the covariance change
+        // (|ω e eᵀ| ≤ ω·d²·C in the PSD order, and 1 − ω rounds to 1) is far below half an ulp,
+        // so skipping it changes nothing but rounding. Far components of a high-dimensional
+        // mixture get posteriors like 1e-200; this keeps their cost at O(D) instead of O(D²).
+        if omega * (1.0 + q) < NEGLIGIBLE {
+            return UpdateEffect::default();
+        }
         match engine {
             Engine::Fast => self.update_precision(u, q, a, b, kernel, refresh_every),
             Engine::Naive => self.update_covariance(e, a, b),
@@ -173,10 +183,13 @@ impl Component {
             Kernel::Scalar => linalg::rank_one_scaled(&mut self.mat, u, s, scale),
             Kernel::Faer => linalg::faer_kernels::rank_one_scaled(&mut self.mat, u, s, scale),
         }
-        self.log_det += d as f64 * a.ln() + den.ln();
+        // One logarithm instead of two: a ≥ ½ (ω ≤ ½), so aᴰ cannot underflow for any D a
+        // covariance matrix fits in memory for.
+        self.log_det += (a.powi(d as i32) * den).ln();
         self.since_refresh += 1;
         // Cheap drift check: a PD matrix has a positive diagonal and a finite log-determinant.
-        let suspicious = !self.log_det.is_finite() || (0..d).any(|i| !(self.mat[i * d + i] > 0.0));
+        let suspicious = !self.log_det.is_finite()
+            || (0..d).any(|i| self.mat[i * d + i].is_nan() || self.mat[i * d + i] <= 0.0);
         if suspicious || self.since_refresh >= refresh_every {
             let (drift, repaired) = self.refresh();
             effect.refreshed = Some(drift);

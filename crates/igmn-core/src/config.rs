@@ -105,7 +105,7 @@ pub enum Parallelism {
 }
 
 /// K·D² from which [`Parallelism::Auto`] goes parallel (see `docs/bench/core.md`).
-pub const PARALLEL_MIN_WORK: usize = 1 << 17;
+pub const PARALLEL_MIN_WORK: usize = 1 << 18;
 
 /// What happens to the existing components right after a creation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

@@ -16,25 +16,26 @@ pub(crate) fn sym_matvec(m: &[f64], x: &[f64], out: &mut [f64]) {
     }
 }
 
-/// Dot product with four independent accumulators (fixed order, so deterministic).
+/// Dot product with eight independent accumulators (two AVX2 registers in flight, so the loop is
+/// not bound by the latency of one add chain). The summation order is fixed, so the result does
+/// not depend on the machine.
 #[inline]
 pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len().min(b.len());
     let (a, b) = (&a[..n], &b[..n]);
-    let mut s = [0.0f64; 4];
-    let chunks = n / 4;
-    for c in 0..chunks {
-        let i = 4 * c;
-        s[0] += a[i] * b[i];
-        s[1] += a[i + 1] * b[i + 1];
-        s[2] += a[i + 2] * b[i + 2];
-        s[3] += a[i + 3] * b[i + 3];
+    let mut s = [0.0f64; 8];
+    let mut ca = a.chunks_exact(8);
+    let mut cb = b.chunks_exact(8);
+    for (x, y) in (&mut ca).zip(&mut cb) {
+        for l in 0..8 {
+            s[l] += x[l] * y[l];
+        }
     }
     let mut tail = 0.0;
-    for i in 4 * chunks..n {
-        tail += a[i] * b[i];
+    for (x, y) in ca.remainder().iter().zip(cb.remainder()) {
+        tail += x * y;
     }
-    (s[0] + s[1]) + (s[2] + s[3]) + tail
+    ((s[0] + s[4]) + (s[1] + s[5])) + ((s[2] + s[6]) + (s[3] + s[7])) + tail
 }
 
 /// `m ← (m − s · u uᵀ) · scale`, keeping exact symmetry (u_i u_j = u_j u_i in floating point).
@@ -60,7 +61,7 @@ pub(crate) fn cholesky_in_place(m: &mut [f64], n: usize) -> bool {
         for k in 0..j {
             d -= m[j * n + k] * m[j * n + k];
         }
-        if !(d > 0.0) || !d.is_finite() {
+        if d.is_nan() || d <= 0.0 || d.is_infinite() {
             return false;
         }
         let d = d.sqrt();

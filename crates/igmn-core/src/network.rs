@@ -324,12 +324,11 @@ impl Igmn {
             && self.cfg.raw().reconstruction == crate::config::Reconstruction::RecallOthers;
         self.scratch.reserve(k + 1, d, s);
         self.score_all(z, per_region)?;
-        let log_total = self.total_sp().ln();
         let any_finite = self.scratch.log_dens[..k].iter().any(|v| v.is_finite());
         if any_finite {
             posterior_into(
                 &self.scratch.log_dens[..k],
-                self.comps.iter().map(|c| c.sp.ln() - log_total),
+                self.comps.iter().map(|c| c.sp),
                 &mut self.scratch.post[..k],
             );
         }
@@ -343,7 +342,7 @@ impl Igmn {
                 Novelty::ErrorDriven { .. } => novelty > self.cfg.threshold(),
                 // "no component has d² below the threshold".
                 Novelty::Likelihood { .. } | Novelty::ChiSquare { .. } => {
-                    !(novelty < self.cfg.threshold())
+                    novelty.is_nan() || novelty >= self.cfg.threshold()
                 }
             };
 
@@ -360,10 +359,9 @@ impl Igmn {
                     sc.u[k * d..(k + 1) * d].iter_mut().for_each(|v| *v = 0.0);
                     sc.q[k] = 0.0;
                     sc.log_dens[k] = -0.5 * (d as f64 * LN_2PI + self.comps[k].log_det);
-                    let log_total = self.total_sp().ln();
                     posterior_into(
                         &self.scratch.log_dens[..k + 1],
-                        self.comps.iter().map(|c| c.sp.ln() - log_total),
+                        self.comps.iter().map(|c| c.sp),
                         &mut self.scratch.post[..k + 1],
                     );
                     true
@@ -403,11 +401,9 @@ impl Igmn {
         let k = self.comps.len();
         let engine = self.engine();
         let kernel = self.cfg.raw().kernel;
-        let spans: Vec<std::ops::Range<usize>> = (0..self.cfg.regions().len())
-            .map(|r| self.cfg.span(r))
-            .collect();
-        let s = spans.len();
+        let s = self.cfg.regions().len();
         let par = self.parallel(k);
+        let cfg = &self.cfg;
         let sc = &mut self.scratch;
         let score_one = |c: &Component,
                          e: &mut [f64],
@@ -429,7 +425,8 @@ impl Igmn {
             if per_region && engine == Engine::Fast {
                 // Recall of region r from the others reuses u = Λe: with y = Λ_rr⁻¹ u_r,
                 // ẑ_r = z_r − y and d²(others) = d² − u_r·y (ALGORITHM.md §4 rearranged).
-                for (r, span) in spans.iter().enumerate() {
+                for (r, lm_r) in lm.iter_mut().enumerate().take(s) {
+                    let span = cfg.span(r);
                     let dr = span.len();
                     let ok = REGION_SCRATCH.with(|cell| {
                         let mut l = cell.borrow_mut();
@@ -447,7 +444,7 @@ impl Igmn {
                         linalg::chol_solve(&l, dr, yr);
                         let q_rest = qq - linalg::dot(&u[span.clone()], yr);
                         let log_det_rest = log_det + linalg::chol_logdet(&l, dr);
-                        lm[r] = -0.5 * ((d - dr) as f64 * LN_2PI + log_det_rest + q_rest);
+                        *lm_r = -0.5 * ((d - dr) as f64 * LN_2PI + log_det_rest + q_rest);
                         true
                     });
                     if !ok {
@@ -942,19 +939,18 @@ pub(crate) fn posterior_from_log(log_joint: &[f64], out: &mut [f64]) {
     }
 }
 
-fn posterior_into(log_dens: &[f64], log_prior: impl Iterator<Item = f64>, out: &mut [f64]) {
-    for ((p, l), lp) in out.iter_mut().zip(log_dens).zip(log_prior) {
-        *p = l + lp;
-    }
-    let m = out.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+/// Posterior from log densities and priors ∝ sp: p_j ∝ sp_j · exp(log p(z|j) − max), which
+/// needs one exponential per component and no logarithm.
+fn posterior_into(log_dens: &[f64], sp: impl Iterator<Item = f64>, out: &mut [f64]) {
+    let m = log_dens.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     if m == f64::NEG_INFINITY {
         let u = 1.0 / out.len() as f64;
         out.iter_mut().for_each(|p| *p = u);
         return;
     }
     let mut s = 0.0;
-    for p in out.iter_mut() {
-        *p = (*p - m).exp();
+    for ((p, l), w) in out.iter_mut().zip(log_dens).zip(sp) {
+        *p = w * (l - m).exp();
         s += *p;
     }
     for p in out.iter_mut() {

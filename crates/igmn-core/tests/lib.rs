@@ -1,0 +1,7 @@
+//! Integration tests of igmn-core: one test binary (see STYLE.md), one module per concern.
+
+mod common;
+mod errors;
+mod invariants;
+mod persistence;
+mod regression;
