@@ -18,7 +18,7 @@ use std::io::Read;
 use std::time::Instant;
 
 use igmn_core::{
-    AfterCreate, Engine, Igmn, IgmnConfig, Kernel, Novelty, Parallelism, Region, UpdateForm,
+    AfterCreate, Engine, Igmn, IgmnConfig, Kernel, Novelty, Parallelism, PdLoss, Region, UpdateForm,
 };
 
 struct Counting;
@@ -412,7 +412,12 @@ fn main() {
             );
             continue;
         };
-        for v in [Variant::FastScalar, Variant::FastFaer, Variant::Naive] {
+        for (v, compat) in [
+            (Variant::FastScalar, false),
+            (Variant::FastFaer, false),
+            (Variant::Naive, false),
+            (Variant::FastScalar, true),
+        ] {
             if v == Variant::Naive && name == "blobs64d" && quick {
                 continue;
             }
@@ -422,8 +427,19 @@ fn main() {
                     .novelty(Novelty::ChiSquare { beta: 0.1 })
                     .update_form(UpdateForm::Paper)
                     .after_create(AfterCreate::UpdateAll)
-                    .parallelism(Parallelism::Sequential),
+                    .parallelism(Parallelism::Sequential)
+                    .raw_densities(compat)
+                    .pd_loss(if compat {
+                        PdLoss::Silence
+                    } else {
+                        PdLoss::KeepPrevious
+                    }),
             );
+            let label = if compat {
+                "fast, FIGMN-compatible".to_string()
+            } else {
+                v.name().to_string()
+            };
             let reps = if quick || v == Variant::Naive { 1 } else { 3 };
             let mut best = f64::INFINITY;
             let mut net = Igmn::new(cfg.clone()).unwrap();
@@ -447,8 +463,7 @@ fn main() {
                 / (rows.len() - n_train) as f64;
             let _ = writeln!(
                 md,
-                "| {name} | {} | {:.2} | {} | {ll:.4} | {} | {ref_us} · {ref_k} | {:.1}× |",
-                v.name(),
+                "| {name} | {label} | {:.2} | {} | {ll:.4} | {} | {ref_us} · {ref_k} | {:.1}× |",
                 best * 1e6,
                 net.len(),
                 net.stats().pd_violations,
@@ -456,6 +471,29 @@ fn main() {
             );
         }
     }
+    let _ = writeln!(
+        md,
+        "\n*FIGMN-compatible* adds two fidelity switches that imitate the public C++ code: the \
+         learning posterior is computed from linear-space densities plus the smallest normal \
+         double (`raw_densities`; at D = 64 far components underflow to that floor, so their \
+         posteriors become equal instead of ordered), and a component whose covariance the paper \
+         form would make indefinite is silenced (`PdLoss::Silence`; the C++ code's density of \
+         such a matrix is NaN → 0). By default we keep the last positive-definite covariance \
+         instead, and compute in log space. The component counts K of the reference \
+         implementations are 6, 6, 13 and 51.\n\n\
+         ## Reading the numbers\n\n\
+         - The fast engine's cost grows as D² (fitted exponent near 2). The naive engine is \
+         O(D³) per component in principle, but its Cholesky factorisations go through faer's \
+         blocked SIMD code, which at D ≤ 128 is so fast that the O(D²) parts (forming and \
+         copying the updated covariance, the solves) still dominate its time; its fitted \
+         exponent over D = 16…128 is therefore also close to 2 here, and the fast/naive ratio \
+         grows only slowly with D.\n\
+         - At small D a learning step is dominated by a few scalar operations per component \
+         (one exponential for the posterior, one logarithm for the log-determinant) rather than \
+         by the D² arithmetic, hence the low GFLOP/s at D = 2…8.\n\
+         - Recall needs the conditional covariance Λ_BB⁻¹ of every component, an O(|B|³) \
+         factorisation in both engines, so the engines recall at similar speed for large |B|.\n"
+    );
     match out {
         Some(p) => {
             std::fs::write(&p, &md).unwrap();

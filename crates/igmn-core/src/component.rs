@@ -9,7 +9,7 @@ use faer::linalg::solvers::{DenseSolveCore, Solve};
 use faer::{Mat, MatRef, Side};
 use serde::{Deserialize, Serialize};
 
-use crate::config::{Engine, Kernel, UpdateForm};
+use crate::config::{Engine, Kernel, PdLoss, UpdateForm};
 use crate::linalg;
 
 /// Threshold of ω·(1 + d²) under which a covariance update is skipped as negligible.
@@ -35,6 +35,9 @@ pub(crate) struct Component {
     pub age: u64,
     /// Rank-one updates since the last Cholesky re-derivation (fast engine).
     pub since_refresh: u32,
+    /// Silenced after a loss of positive definiteness ([`crate::PdLoss::Silence`]).
+    #[serde(default)]
+    pub silenced: bool,
 }
 
 /// What one component update did.
@@ -46,6 +49,8 @@ pub(crate) struct UpdateEffect {
     pub refreshed: Option<f64>,
     /// The precision had to be regularised to stay positive definite.
     pub repaired: bool,
+    /// The covariance was changed (not skipped as negligible, not lost).
+    pub changed: bool,
 }
 
 thread_local! {
@@ -83,6 +88,7 @@ impl Component {
             sp: 1.0,
             age: 1,
             since_refresh: 0,
+            silenced: false,
         }
     }
 
@@ -134,6 +140,7 @@ impl Component {
         engine: Engine,
         kernel: Kernel,
         refresh_every: u32,
+        pd_loss: PdLoss,
     ) -> UpdateEffect {
         self.age += 1;
         self.sp += w;
@@ -153,10 +160,21 @@ impl Component {
         if omega * (1.0 + q) < NEGLIGIBLE {
             return UpdateEffect::default();
         }
-        match engine {
+        let effect = match engine {
             Engine::Fast => self.update_precision(u, q, a, b, kernel, refresh_every),
             Engine::Naive => self.update_covariance(e, a, b),
+        };
+        if pd_loss == PdLoss::Silence {
+            // Silenced on a loss; a later successful update (it can only get weight when every
+            // density underflows to the floor of `raw_densities`) brings it back, as a matrix
+            // whose determinant turns positive again does in the C++ code.
+            if effect.pd_violation {
+                self.silenced = true;
+            } else if effect.changed {
+                self.silenced = false;
+            }
         }
+        effect
     }
 
     fn update_precision(
@@ -187,6 +205,7 @@ impl Component {
         // covariance matrix fits in memory for.
         self.log_det += (a.powi(d as i32) * den).ln();
         self.since_refresh += 1;
+        effect.changed = true;
         // Cheap drift check: a PD matrix has a positive diagonal and a finite log-determinant.
         let suspicious = !self.log_det.is_finite()
             || (0..d).any(|i| self.mat[i * d + i].is_nan() || self.mat[i * d + i] <= 0.0);
@@ -248,7 +267,10 @@ impl Component {
             Some(llt) => {
                 self.log_det = faer_logdet(&llt, d);
                 self.mat = next;
-                UpdateEffect::default()
+                UpdateEffect {
+                    changed: true,
+                    ..UpdateEffect::default()
+                }
             }
             None => UpdateEffect {
                 pd_violation: true,
@@ -286,6 +308,18 @@ impl Component {
         a_vals: &[f64],
         want_cov: bool,
     ) -> Option<Conditional> {
+        if self.silenced {
+            // Zero likelihood: weight 0 in any mixture.
+            return Some(Conditional {
+                log_marginal: f64::NEG_INFINITY,
+                mean: b.iter().map(|&i| self.mean[i]).collect(),
+                cov: if want_cov {
+                    vec![0.0; b.len() * b.len()]
+                } else {
+                    Vec::new()
+                },
+            });
+        }
         match engine {
             Engine::Fast => self.conditional_fast(a, b, o, a_vals, want_cov),
             Engine::Naive => self.conditional_naive(a, b, a_vals, want_cov),
@@ -516,6 +550,7 @@ mod tests {
                 Engine::Fast,
                 Kernel::Scalar,
                 1000,
+                PdLoss::KeepPrevious,
             );
             n.update(
                 &e2,
@@ -526,6 +561,7 @@ mod tests {
                 Engine::Naive,
                 Kernel::Scalar,
                 1000,
+                PdLoss::KeepPrevious,
             );
         }
         let cf = f.covariance(Engine::Fast);

@@ -129,6 +129,19 @@ pub enum Reconstruction {
     RecallOthers,
 }
 
+/// What the paper update form does to a component whose covariance it would make indefinite.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum PdLoss {
+    /// Keep its last positive-definite covariance (the mean is still updated). Default.
+    KeepPrevious,
+    /// Silence it: from then on it has zero likelihood, so it takes no part in posteriors or
+    /// recall and is left to the removal rule, unless a later update succeeds (possible only when
+    /// every density underflows under `raw_densities`); its Mahalanobis distance still counts for
+    /// the likelihood and χ² novelty criteria. This imitates the public C++ FIGMN, whose density
+    /// of a matrix with negative determinant evaluates to NaN → 0.
+    Silence,
+}
+
 /// User-facing configuration of a network; defaults are the paper's (δ = 0.01, ε_max = 0.1).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct IgmnConfig {
@@ -149,6 +162,12 @@ pub struct IgmnConfig {
     pub update_form: UpdateForm,
     /// Update of the existing components right after a creation.
     pub after_create: AfterCreate,
+    /// Handling of a covariance the paper form would make indefinite.
+    pub pd_loss: PdLoss,
+    /// Fidelity switch: compute the learning posterior from linear-space densities plus
+    /// `f64::MIN_POSITIVE`, as the public implementations do (densities underflow to that floor
+    /// at high D). Only for comparisons with them; queries always work in log space.
+    pub raw_densities: bool,
     /// Numerical engine.
     pub engine: Engine,
     /// Kernels of the fast engine.
@@ -172,6 +191,8 @@ impl IgmnConfig {
             sp_min: None,
             update_form: UpdateForm::Exact,
             after_create: AfterCreate::Nothing,
+            pd_loss: PdLoss::KeepPrevious,
+            raw_densities: false,
             engine: Engine::Fast,
             kernel: Kernel::Scalar,
             parallelism: Parallelism::Auto,
@@ -212,6 +233,16 @@ impl IgmnConfig {
     /// Sets what happens after a creation.
     pub fn after_create(mut self, after: AfterCreate) -> Self {
         self.after_create = after;
+        self
+    }
+    /// Sets the handling of positive-definiteness loss (paper form).
+    pub fn pd_loss(mut self, p: PdLoss) -> Self {
+        self.pd_loss = p;
+        self
+    }
+    /// Sets the raw-density fidelity switch.
+    pub fn raw_densities(mut self, on: bool) -> Self {
+        self.raw_densities = on;
         self
     }
     /// Sets the engine.

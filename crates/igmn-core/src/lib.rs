@@ -43,7 +43,7 @@ mod special;
 
 pub use config::{
     AfterCreate, CheckedConfig, Engine, IgmnConfig, Kernel, Novelty, PARALLEL_MIN_WORK,
-    Parallelism, Reconstruction, Region, UpdateForm,
+    Parallelism, PdLoss, Reconstruction, Region, UpdateForm,
 };
 pub use error::{IgmnError, Result};
 pub use network::{ComponentView, Estimate, Igmn, Learned, RegionRef, Stats};

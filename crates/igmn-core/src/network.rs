@@ -135,6 +135,10 @@ impl ComponentView<'_> {
     pub fn age(&self) -> u64 {
         self.comp.age
     }
+    /// `true` if the component was silenced after a loss of positive definiteness.
+    pub fn is_silenced(&self) -> bool {
+        self.comp.silenced
+    }
     /// Prior p(j) = sp_j / Σ sp.
     pub fn prior(&self) -> f64 {
         self.comp.sp / self.total_sp
@@ -309,11 +313,23 @@ impl Igmn {
         let k = self.comps.len();
         if k == 0 {
             let id = self.push_new(z);
+            let mut pd_violations = 0;
+            if self.cfg.raw().after_create == AfterCreate::UpdateAll {
+                // The new component, alone, is updated with its own vector (posterior 1).
+                self.scratch.reserve(1, d, self.cfg.regions().len());
+                let sc = &mut self.scratch;
+                sc.e[..d].iter_mut().for_each(|v| *v = 0.0);
+                sc.u[..d].iter_mut().for_each(|v| *v = 0.0);
+                sc.q[0] = 0.0;
+                sc.post[0] = 1.0;
+                pd_violations = self.update_all();
+            }
+            let removed = self.remove_spurious();
             self.stats.learned += 1;
             return Ok(Learned {
                 created: Some(id),
-                removed: 0,
-                pd_violations: 0,
+                removed,
+                pd_violations,
                 novelty: f64::INFINITY,
             });
         }
@@ -330,6 +346,7 @@ impl Igmn {
                 &self.scratch.log_dens[..k],
                 self.comps.iter().map(|c| c.sp),
                 &mut self.scratch.post[..k],
+                self.cfg.raw().raw_densities,
             );
         }
         let novelty = if any_finite {
@@ -363,6 +380,7 @@ impl Igmn {
                         &self.scratch.log_dens[..k + 1],
                         self.comps.iter().map(|c| c.sp),
                         &mut self.scratch.post[..k + 1],
+                        self.cfg.raw().raw_densities,
                     );
                     true
                 }
@@ -421,6 +439,12 @@ impl Igmn {
                 },
             };
             *q = qq;
+            if c.silenced {
+                // Zero likelihood, but its distance still counts for novelty (as in FIGMN).
+                *ld = f64::NEG_INFINITY;
+                lm.iter_mut().for_each(|v| *v = f64::NEG_INFINITY);
+                return !qq.is_nan();
+            }
             *ld = -0.5 * (d as f64 * LN_2PI + log_det + qq);
             if per_region && engine == Engine::Fast {
                 // Recall of region r from the others reuses u = Λe: with y = Λ_rr⁻¹ u_r,
@@ -554,12 +578,17 @@ impl Igmn {
         let d = self.dim();
         let k = self.comps.len();
         let raw = self.cfg.raw();
-        let (form, engine, kernel, every) =
-            (raw.update_form, raw.engine, raw.kernel, raw.refresh_every);
+        let (form, engine, kernel, every, pd_loss) = (
+            raw.update_form,
+            raw.engine,
+            raw.kernel,
+            raw.refresh_every,
+            raw.pd_loss,
+        );
         let par = self.parallel(k);
         let sc = &mut self.scratch;
         let one = |c: &mut Component, e: &[f64], u: &[f64], q: f64, w: f64| -> Tally {
-            Tally::from(c.update(e, u, q, w, form, engine, kernel, every))
+            Tally::from(c.update(e, u, q, w, form, engine, kernel, every, pd_loss))
         };
         let tally = if par {
             self.comps
@@ -612,6 +641,9 @@ impl Igmn {
         let engine = self.engine();
         let kernel = self.cfg.raw().kernel;
         let one = |c: &Component| -> Option<f64> {
+            if c.silenced {
+                return Some(f64::NEG_INFINITY);
+            }
             let (mut e, mut u) = (vec![0.0; d], vec![0.0; d]);
             let (q, log_det) = match engine {
                 Engine::Fast => (c.score_fast(z, &mut e, &mut u, kernel), c.log_det),
@@ -850,6 +882,7 @@ impl Igmn {
             sp,
             age,
             since_refresh: 0,
+            silenced: false,
         });
         Ok(id)
     }
@@ -941,7 +974,31 @@ pub(crate) fn posterior_from_log(log_joint: &[f64], out: &mut [f64]) {
 
 /// Posterior from log densities and priors ∝ sp: p_j ∝ sp_j · exp(log p(z|j) − max), which
 /// needs one exponential per component and no logarithm.
-fn posterior_into(log_dens: &[f64], sp: impl Iterator<Item = f64>, out: &mut [f64]) {
+fn posterior_into(
+    log_dens: &[f64],
+    sp: impl Iterator<Item = f64>,
+    out: &mut [f64],
+    raw_densities: bool,
+) {
+    if raw_densities {
+        // As the public implementations: density in linear space (NaN → 0, ∞ → MAX), plus the
+        // smallest normal double so that the sum is never zero.
+        let mut s = 0.0;
+        for ((p, l), w) in out.iter_mut().zip(log_dens).zip(sp) {
+            let like = l.exp();
+            let like = if like.is_nan() {
+                0.0
+            } else {
+                like.min(f64::MAX)
+            };
+            *p = w * (like + f64::MIN_POSITIVE);
+            s += *p;
+        }
+        for p in out.iter_mut() {
+            *p /= s;
+        }
+        return;
+    }
     let m = log_dens.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     if m == f64::NEG_INFINITY {
         let u = 1.0 / out.len() as f64;

@@ -203,3 +203,87 @@ fn marginal_posterior_includes_the_prior() {
     let dens = 1.0 / (2.0 * std::f64::consts::PI * 0.01f64).sqrt();
     assert!((ll - dens.ln()).abs() < 1e-12);
 }
+
+/// With `AfterCreate::UpdateAll` even the very first component is updated with its own vector,
+/// as the public FIGMN code does: posterior 1, so sp = 2, v = 2, ω = ½ and C halves.
+#[test]
+fn update_all_updates_the_first_component_too() {
+    let cfg = IgmnConfig::new(vec![Region::uniform("x", 1, 0.0, 10.0)])
+        .after_create(igmn_core::AfterCreate::UpdateAll);
+    let mut net = Igmn::new(cfg).unwrap();
+    net.learn(&[3.0]).unwrap();
+    let c = net.components().next().unwrap();
+    assert_eq!((c.sp(), c.age()), (2.0, 2));
+    assert!((c.covariance()[0] - 0.5 * 0.1f64.powi(2)).abs() < 1e-15);
+    assert_eq!(c.mean(), &[3.0]);
+}
+
+/// `PdLoss::Silence`: the component that would turn indefinite leaves every posterior.
+#[test]
+fn silenced_components_leave_the_mixture() {
+    let cfg = IgmnConfig::new(vec![Region::uniform("x", 1, -10.0, 10.0)])
+        .novelty(Novelty::ChiSquare { beta: 1e-9 })
+        .update_form(UpdateForm::Paper)
+        .pd_loss(igmn_core::PdLoss::Silence);
+    let mut net = Igmn::new(cfg).unwrap();
+    let bad = net.insert_component(&[0.0], &[1.0], 1.0, 1).unwrap();
+    let good = net.insert_component(&[20.0], &[1.0], 1.0, 1).unwrap();
+    // d² = 5 to the first, ≈ 315 to the second: the first takes all the posterior (w = 1).
+    assert_eq!(net.learn(&[5f64.sqrt()]).unwrap().pd_violations, 1);
+    assert!(net.component(bad).unwrap().is_silenced());
+    assert!(!net.component(good).unwrap().is_silenced());
+    let p = net.posterior(&[0.0]).unwrap();
+    assert_eq!(p, vec![0.0, 1.0]);
+    let (id, _) = net.most_likely(&[0.0]).unwrap();
+    assert_eq!(id, good);
+    // It survives a save/load round trip.
+    let back = Igmn::from_bytes(&net.to_bytes().unwrap()).unwrap();
+    assert!(back.component(bad).unwrap().is_silenced());
+}
+
+fn load_bench_stream(name: &str) -> (Vec<Vec<f64>>, Vec<f64>, Vec<f64>) {
+    use std::io::Read;
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../datasets/bench");
+    let f = std::fs::File::open(format!("{dir}/{name}.csv.gz")).expect("stream in datasets/bench");
+    let mut s = String::new();
+    flate2::read::GzDecoder::new(f)
+        .read_to_string(&mut s)
+        .unwrap();
+    let parse = |s: &str| -> Vec<Vec<f64>> {
+        s.lines()
+            .filter(|l| !l.trim().is_empty())
+            .map(|l| l.split(',').map(|x| x.trim().parse().unwrap()).collect())
+            .collect()
+    };
+    let r = parse(&std::fs::read_to_string(format!("{dir}/{name}.range.csv")).unwrap());
+    (parse(&s), r[0].clone(), r[1].clone())
+}
+
+/// PERFORMANCE.md: with χ² novelty β = 0.1, δ = 0.1, the paper form and every component updated
+/// after a creation, the reference implementations end with K = 6, 6, 13 and 51. Ours does on
+/// the three low-dimensional streams as it is; on blobs64d it needs the two fidelity switches
+/// that imitate the C++ code's numerics (see docs/bench/core.md).
+#[test]
+fn reference_component_counts() {
+    for (name, want, compat) in [
+        ("sine", 6, false),
+        ("blobs2d", 6, false),
+        ("blobs10d", 13, false),
+        ("blobs64d", 51, true),
+    ] {
+        let (rows, lo, hi) = load_bench_stream(name);
+        let cfg = IgmnConfig::new(vec![Region::new("z", lo, hi)])
+            .delta(0.1)
+            .novelty(Novelty::ChiSquare { beta: 0.1 })
+            .update_form(UpdateForm::Paper)
+            .after_create(igmn_core::AfterCreate::UpdateAll)
+            .raw_densities(compat)
+            .pd_loss(if compat {
+                igmn_core::PdLoss::Silence
+            } else {
+                igmn_core::PdLoss::KeepPrevious
+            });
+        let net = learn_all(cfg, &rows);
+        assert_eq!(net.len(), want, "{name}");
+    }
+}
