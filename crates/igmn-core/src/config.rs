@@ -19,6 +19,9 @@ pub struct Region {
     pub min: Vec<f64>,
     /// Approximate maximum of each dimension.
     pub max: Vec<f64>,
+    /// Optional names of the dimensions (e.g. CSV column names): empty, or one per dimension.
+    #[serde(default)]
+    pub labels: Vec<String>,
 }
 
 impl Region {
@@ -28,7 +31,14 @@ impl Region {
             name: name.into(),
             min,
             max,
+            labels: Vec::new(),
         }
+    }
+
+    /// The same region with names for its dimensions.
+    pub fn with_labels(mut self, labels: Vec<String>) -> Self {
+        self.labels = labels;
+        self
     }
 
     /// A region of `dim` dimensions sharing one domain `[min, max]`.
@@ -284,6 +294,13 @@ impl IgmnConfig {
                     region: r.name.clone(),
                     mins: r.min.len(),
                     maxs: r.max.len(),
+                });
+            }
+            if !r.labels.is_empty() && r.labels.len() != r.min.len() {
+                return Err(IgmnError::LabelCount {
+                    region: r.name.clone(),
+                    dim: r.min.len(),
+                    labels: r.labels.len(),
                 });
             }
             if r.min.is_empty() {

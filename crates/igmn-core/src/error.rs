@@ -30,6 +30,16 @@ pub enum IgmnError {
         /// Number of maximums given.
         maxs: usize,
     },
+    /// A region's dimension labels do not match its dimension.
+    #[error("region `{region}` has {dim} dimensions but {labels} labels")]
+    LabelCount {
+        /// Name of the offending region.
+        region: String,
+        /// Its dimension.
+        dim: usize,
+        /// Number of labels given.
+        labels: usize,
+    },
     /// A domain is empty, inverted or not finite (σ_ini would be zero, negative or NaN).
     #[error("region `{region}`, dimension {index}: range [{min}, {max}] is empty or not finite")]
     DegenerateRange {

@@ -32,6 +32,14 @@ fn config_errors() {
         Err(IgmnError::DuplicateRegion(n)) if n == "x"
     ));
     assert!(matches!(
+        IgmnConfig::new(vec![r("x").with_labels(vec!["a".into(), "b".into()])]).check(),
+        Err(IgmnError::LabelCount {
+            dim: 1,
+            labels: 2,
+            ..
+        })
+    ));
+    assert!(matches!(
         IgmnConfig::new(vec![Region::new("x", vec![0.0], vec![1.0, 2.0])]).check(),
         Err(IgmnError::RangeLength {
             mins: 1,

@@ -1,0 +1,290 @@
+//! `igmn`: learn an IGMN from a CSV stream, recall, cluster, score and inspect.
+
+use clap::{ArgGroup, CommandFactory, FromArgMatches, Parser, Subcommand, ValueEnum};
+use igmn_cli::run::{self, LearnArgs, Ranges};
+use igmn_core::{
+    AfterCreate, Engine, IgmnConfig, Kernel, Novelty, PdLoss, Reconstruction, UpdateForm,
+};
+
+fn defaults() -> IgmnConfig {
+    IgmnConfig::new(Vec::new())
+}
+
+fn default_eps_max() -> f64 {
+    match defaults().novelty {
+        Novelty::ErrorDriven { eps_max } => eps_max,
+        _ => 0.1,
+    }
+}
+
+#[derive(Parser)]
+#[command(
+    name = "igmn",
+    version,
+    about = "Incremental Gaussian Mixture Network on CSV streams"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Learn rows of a CSV file (or `-` for stdin) in one pass; continues MODEL if it exists.
+    #[command(group(ArgGroup::new("criterion").args(["eps_max", "tau", "beta"])))]
+    #[command(group(ArgGroup::new("domain").args(["range_from_data", "ranges"])))]
+    Learn {
+        /// CSV with a header row naming the columns; `-` reads standard input.
+        data: String,
+        /// Model file to create or continue (written atomically at the end).
+        #[arg(long)]
+        model: String,
+        /// Regions as NAME:COLS[,NAME:COLS…]; COLS joins column names, indices `i` or ranges
+        /// `i-j` with `+`, e.g. "x:0-1,y:2" [default: one region per column]
+        #[arg(long)]
+        regions: Option<String>,
+        /// Fraction δ of each domain for the initial standard deviation (paper eq. 2).
+        #[arg(long, allow_negative_numbers = true, default_value_t = defaults().delta)]
+        delta: f64,
+        /// Error-driven novelty (the paper's): create when the scaled error exceeds ε_max.
+        #[arg(long, allow_negative_numbers = true, default_value_t = default_eps_max())]
+        eps_max: f64,
+        /// Likelihood novelty: create when no component has exp(−d²/2) ≥ τ.
+        #[arg(long, allow_negative_numbers = true)]
+        tau: Option<f64>,
+        /// Chi-square novelty: create when no component has d² < χ²_D⁻¹(1 − β).
+        #[arg(long, allow_negative_numbers = true)]
+        beta: Option<f64>,
+        /// Reconstruction used by the error-driven criterion.
+        #[arg(long, value_enum, default_value_t = ReconArg::from(defaults().reconstruction))]
+        reconstruction: ReconArg,
+        /// Minimum age before a component may be removed [default: 2·D].
+        #[arg(long, allow_negative_numbers = true)]
+        v_min: Option<f64>,
+        /// Minimum accumulated posterior of an old component [default: D + 1; 0 never removes].
+        #[arg(long, allow_negative_numbers = true)]
+        sp_min: Option<f64>,
+        /// Covariance update form.
+        #[arg(long, value_enum, default_value_t = UpdateArg::from(defaults().update_form))]
+        update: UpdateArg,
+        /// Whether the other components are also updated right after a creation.
+        #[arg(long, value_enum, default_value_t = AfterArg::from(defaults().after_create))]
+        after_create: AfterArg,
+        /// What the paper form does to a component it would make indefinite.
+        #[arg(long, value_enum, default_value_t = PdArg::from(defaults().pd_loss))]
+        pd_loss: PdArg,
+        /// Compute learning posteriors from linear-space densities, as the public FIGMN code
+        /// does (fidelity comparisons only).
+        #[arg(long)]
+        raw_densities: bool,
+        /// Numerical engine.
+        #[arg(long, value_enum, default_value_t = EngineArg::from(defaults().engine))]
+        engine: EngineArg,
+        /// Kernels of the fast engine.
+        #[arg(long, value_enum, default_value_t = KernelArg::from(defaults().kernel))]
+        kernel: KernelArg,
+        /// Re-derive log-determinants from a Cholesky factorisation every N updates (fast engine).
+        #[arg(long, default_value_t = defaults().refresh_every)]
+        refresh_every: u32,
+        /// Take each column's domain from a first pass over DATA (not possible on stdin).
+        #[arg(long)]
+        range_from_data: bool,
+        /// Domains from a CSV file: two rows (min, max), with or without a header.
+        #[arg(long)]
+        ranges: Option<String>,
+        /// Start a new model even if MODEL exists.
+        #[arg(long)]
+        new: bool,
+        /// No progress bar and no summary.
+        #[arg(long, short)]
+        quiet: bool,
+    },
+    /// Estimate the --predict regions from the --given ones, row by row (CSV on stdout).
+    Recall {
+        /// Model file.
+        #[arg(long)]
+        model: String,
+        /// Regions whose values are read from DATA (comma-separated or repeated).
+        #[arg(long, value_delimiter = ',')]
+        given: Vec<String>,
+        /// Regions to estimate (comma-separated or repeated).
+        #[arg(long, value_delimiter = ',', required = true)]
+        predict: Vec<String>,
+        /// CSV with the given regions' columns; `-` reads standard input.
+        data: String,
+    },
+    /// The most likely component of each row and its posterior (CSV on stdout).
+    Cluster {
+        /// Model file.
+        #[arg(long)]
+        model: String,
+        /// CSV with the model's columns; `-` reads standard input.
+        data: String,
+        /// Learn each row before clustering it, and save the model at the end.
+        #[arg(long)]
+        learn: bool,
+        /// No progress bar and no summary.
+        #[arg(long, short)]
+        quiet: bool,
+    },
+    /// Log-likelihood of each row under the model (CSV on stdout; mean on stderr).
+    Score {
+        /// Model file.
+        #[arg(long)]
+        model: String,
+        /// CSV with the model's columns; `-` reads standard input.
+        data: String,
+        /// Print only the row count, mean and minimum log-likelihood.
+        #[arg(long)]
+        summary: bool,
+        /// No summary on stderr.
+        #[arg(long, short)]
+        quiet: bool,
+    },
+    /// Regions, configuration and every component of a model.
+    Inspect {
+        /// Model file.
+        #[arg(long)]
+        model: String,
+        /// Machine-readable JSON.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+macro_rules! mirror {
+    ($arg:ident, $lib:ident { $($a:ident => $l:ident),* $(,)? }) => {
+        #[derive(Clone, Copy, ValueEnum)]
+        enum $arg { $($a),* }
+        impl From<$lib> for $arg {
+            fn from(v: $lib) -> Self { match v { $($lib::$l => $arg::$a),* } }
+        }
+        impl From<$arg> for $lib {
+            fn from(v: $arg) -> Self { match v { $($arg::$a => $lib::$l),* } }
+        }
+    };
+}
+
+mirror!(UpdateArg, UpdateForm { Exact => Exact, Paper => Paper });
+mirror!(AfterArg, AfterCreate { Nothing => Nothing, UpdateAll => UpdateAll });
+mirror!(EngineArg, Engine { Fast => Fast, Naive => Naive });
+mirror!(KernelArg, Kernel { Scalar => Scalar, Faer => Faer });
+mirror!(PdArg, PdLoss { KeepPrevious => KeepPrevious, Silence => Silence });
+mirror!(ReconArg, Reconstruction { PosteriorMean => PosteriorMean, RecallOthers => RecallOthers });
+
+/// Configuration options of `learn` (their clap ids), to detect which the user gave.
+const CONFIG_OPTIONS: &[&str] = &[
+    "delta",
+    "eps_max",
+    "tau",
+    "beta",
+    "reconstruction",
+    "v_min",
+    "sp_min",
+    "update",
+    "after_create",
+    "pd_loss",
+    "raw_densities",
+    "engine",
+    "kernel",
+    "refresh_every",
+];
+
+fn main() {
+    let matches = Cli::command().get_matches();
+    let cli = match Cli::from_arg_matches(&matches) {
+        Ok(c) => c,
+        Err(e) => e.exit(),
+    };
+    let result = match cli.command {
+        Cmd::Learn {
+            data,
+            model,
+            regions,
+            delta,
+            eps_max,
+            tau,
+            beta,
+            reconstruction,
+            v_min,
+            sp_min,
+            update,
+            after_create,
+            pd_loss,
+            raw_densities,
+            engine,
+            kernel,
+            refresh_every,
+            range_from_data,
+            ranges,
+            new,
+            quiet,
+        } => {
+            let sub = matches.subcommand_matches("learn").expect("learn matches");
+            let explicit: Vec<&'static str> = CONFIG_OPTIONS
+                .iter()
+                .copied()
+                .filter(|id| sub.value_source(id) == Some(clap::parser::ValueSource::CommandLine))
+                .collect();
+            let novelty = match (tau, beta) {
+                (Some(tau), _) => Novelty::Likelihood { tau },
+                (_, Some(beta)) => Novelty::ChiSquare { beta },
+                _ => Novelty::ErrorDriven { eps_max },
+            };
+            let mut config = defaults()
+                .delta(delta)
+                .novelty(novelty)
+                .reconstruction(reconstruction.into())
+                .update_form(update.into())
+                .after_create(after_create.into())
+                .pd_loss(pd_loss.into())
+                .raw_densities(raw_densities)
+                .engine(engine.into())
+                .kernel(kernel.into())
+                .refresh_every(refresh_every);
+            config.v_min = v_min;
+            config.sp_min = sp_min;
+            run::learn(LearnArgs {
+                data,
+                model,
+                regions,
+                ranges: match (range_from_data, ranges) {
+                    (true, _) => Some(Ranges::FromData),
+                    (_, Some(f)) => Some(Ranges::File(f)),
+                    _ => None,
+                },
+                config,
+                explicit,
+                new,
+                quiet,
+            })
+        }
+        Cmd::Recall {
+            model,
+            given,
+            predict,
+            data,
+        } => run::recall(&model, &data, &given, &predict),
+        Cmd::Cluster {
+            model,
+            data,
+            learn,
+            quiet,
+        } => run::cluster(&model, &data, learn, quiet),
+        Cmd::Score {
+            model,
+            data,
+            summary,
+            quiet,
+        } => run::score(&model, &data, summary, quiet),
+        Cmd::Inspect { model, json } => run::inspect(&model, json),
+    };
+    if let Err(e) = result {
+        if matches!(e, igmn_cli::CliError::BrokenPipe) {
+            // The reader of our output went away (`igmn … | head`): not an error.
+            return;
+        }
+        eprintln!("igmn: error: {e}");
+        std::process::exit(1);
+    }
+}

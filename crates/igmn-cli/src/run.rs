@@ -1,0 +1,557 @@
+//! The subcommands: learn, recall, cluster, score, inspect.
+
+use std::io::{IsTerminal, Write};
+use std::path::Path;
+use std::time::Instant;
+
+use igmn_core::{Igmn, IgmnConfig, Region};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use serde::Serialize;
+
+use crate::error::{CliError, Result};
+use crate::spec::{RegionSpec, default_regions, parse_regions};
+use crate::table::{Table, read_ranges};
+
+/// Where `learn` takes the domains of the columns from.
+#[derive(Debug, Clone)]
+pub enum Ranges {
+    /// A ranges file.
+    File(String),
+    /// A first pass over the data file.
+    FromData,
+}
+
+/// Everything `igmn learn` needs.
+#[derive(Debug, Clone)]
+pub struct LearnArgs {
+    /// Data file or `-`.
+    pub data: String,
+    /// Model file.
+    pub model: String,
+    /// `--regions` specification.
+    pub regions: Option<String>,
+    /// Domains, required for a new model.
+    pub ranges: Option<Ranges>,
+    /// The configuration built from the options (regions are filled in here).
+    pub config: IgmnConfig,
+    /// Names of the configuration options the user gave explicitly.
+    pub explicit: Vec<&'static str>,
+    /// Start a new model even if the file exists.
+    pub new: bool,
+    /// No progress bar, no summary.
+    pub quiet: bool,
+}
+
+fn progress(table: &Table, quiet: bool) -> Option<ProgressBar> {
+    if quiet || !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let bar = match table.size {
+        Some(n) => ProgressBar::with_draw_target(Some(n), ProgressDrawTarget::stderr()),
+        None => ProgressBar::with_draw_target(None, ProgressDrawTarget::stderr()),
+    };
+    let style = if table.size.is_some() {
+        ProgressStyle::with_template("{bar:40} {percent:>3}% {bytes}/{total_bytes} {msg}")
+    } else {
+        ProgressStyle::with_template("{spinner} {bytes} {msg}")
+    };
+    if let Ok(s) = style {
+        bar.set_style(s);
+    }
+    Some(bar)
+}
+
+/// Column indices of every dimension of the model's regions, found by label in `table`.
+fn model_columns(net: &Igmn, table: &Table) -> Result<Vec<usize>> {
+    let mut cols = Vec::with_capacity(net.dim());
+    for r in net.config().regions() {
+        if r.labels.is_empty() {
+            return Err(CliError::Usage(format!(
+                "region `{}` of the model has no column labels (was it made by igmn learn?)",
+                r.name
+            )));
+        }
+        for l in &r.labels {
+            cols.push(table.column(l)?);
+        }
+    }
+    Ok(cols)
+}
+
+fn load_model(path: &str) -> Result<Igmn> {
+    if !Path::new(path).exists() {
+        return Err(CliError::io(path, "no such model file"));
+    }
+    Ok(Igmn::load(path)?)
+}
+
+/// `igmn learn`.
+pub fn learn(args: LearnArgs) -> Result<()> {
+    let mut table = Table::open(&args.data)?;
+    let continuing = Path::new(&args.model).exists() && !args.new;
+    let mut net = if continuing {
+        if !args.explicit.is_empty() || args.regions.is_some() || args.ranges.is_some() {
+            let mut given: Vec<&str> = args.explicit.clone();
+            if args.regions.is_some() {
+                given.push("regions");
+            }
+            if args.ranges.is_some() {
+                given.push("ranges");
+            }
+            return Err(CliError::Usage(format!(
+                "{} exists, so learning continues it with its own settings; --{} would be \
+                 ignored (pass --new to start a new model)",
+                args.model,
+                given.join(", --")
+            )));
+        }
+        load_model(&args.model)?
+    } else {
+        let specs: Vec<RegionSpec> = match &args.regions {
+            Some(s) => parse_regions(s, table.header())?,
+            None => default_regions(table.header()),
+        };
+        let (lo, hi) = match &args.ranges {
+            None => {
+                return Err(CliError::Usage(
+                    "a new model needs the domain of each column: --ranges FILE or \
+                     --range-from-data"
+                        .into(),
+                ));
+            }
+            Some(Ranges::File(f)) => read_ranges(f, table.header())?,
+            Some(Ranges::FromData) => {
+                if table.is_stdin() {
+                    return Err(CliError::Usage(
+                        "--range-from-data needs two passes over a file; standard input can be \
+                         read only once (give --ranges FILE instead)"
+                            .into(),
+                    ));
+                }
+                let r = ranges_from_data(&args.data)?;
+                table = Table::open(&args.data)?;
+                r
+            }
+        };
+        let header = table.header().to_vec();
+        let regions = specs
+            .iter()
+            .map(|s| {
+                Region::new(
+                    s.name.clone(),
+                    s.columns.iter().map(|&c| lo[c]).collect(),
+                    s.columns.iter().map(|&c| hi[c]).collect(),
+                )
+                .with_labels(s.columns.iter().map(|&c| header[c].clone()).collect())
+            })
+            .collect();
+        let mut cfg = args.config.clone();
+        cfg.regions = regions;
+        Igmn::new(cfg)?
+    };
+    let cols = model_columns(&net, &table)?;
+    let bar = progress(&table, args.quiet);
+    let width = cols.len();
+    let name = table.name().to_string();
+    let start = Instant::now();
+    let mut rows = 0u64;
+    for block in crate::table::parse_ahead(table, cols, 1024) {
+        let block = block?;
+        for (z, &line) in block.values.chunks_exact(width).zip(&block.lines) {
+            net.learn(z).map_err(|e| CliError::Cell {
+                file: name.clone(),
+                line,
+                column: "(row)".into(),
+                value: format!("{z:?}"),
+                msg: match e {
+                    igmn_core::IgmnError::Numerical(_) => "numerically impossible to learn",
+                    _ => "rejected by the model",
+                },
+            })?;
+            rows += 1;
+        }
+        if let Some(b) = &bar {
+            b.set_position(block.position);
+        }
+    }
+    let secs = start.elapsed().as_secs_f64();
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    net.save(&args.model)?;
+    if !args.quiet {
+        eprintln!(
+            "learned {rows} rows in {secs:.2} s ({:.0} rows/s); {} components; model saved to {}",
+            rows as f64 / secs.max(1e-9),
+            net.len(),
+            args.model
+        );
+    }
+    Ok(())
+}
+
+/// Minimum and maximum of every column of a file (the first pass of `--range-from-data`).
+fn ranges_from_data(path: &str) -> Result<(Vec<f64>, Vec<f64>)> {
+    let mut t = Table::open(path)?;
+    let n = t.header().len();
+    let cols: Vec<usize> = (0..n).collect();
+    let mut lo = vec![f64::INFINITY; n];
+    let mut hi = vec![f64::NEG_INFINITY; n];
+    let mut z = vec![0.0; n];
+    let mut rows = 0;
+    while t.next_row(&cols, &mut z)? {
+        for i in 0..n {
+            lo[i] = lo[i].min(z[i]);
+            hi[i] = hi[i].max(z[i]);
+        }
+        rows += 1;
+    }
+    if rows == 0 {
+        return Err(CliError::Empty {
+            file: path.into(),
+            msg: "no data rows to take ranges from".into(),
+        });
+    }
+    for i in 0..n {
+        if lo[i] >= hi[i] {
+            return Err(CliError::Spec(format!(
+                "{path}: column `{}` is constant ({}) over the file, so its range is empty; \
+                 give its domain in a --ranges file",
+                t.header()[i],
+                lo[i]
+            )));
+        }
+    }
+    Ok((lo, hi))
+}
+
+fn split_list(s: &[String]) -> Vec<String> {
+    s.iter()
+        .flat_map(|x| x.split(','))
+        .map(|x| x.trim().to_string())
+        .filter(|x| !x.is_empty())
+        .collect()
+}
+
+fn stdout_writer() -> csv::Writer<std::io::BufWriter<std::io::Stdout>> {
+    csv::WriterBuilder::new().from_writer(std::io::BufWriter::new(std::io::stdout()))
+}
+
+fn write_err(e: impl std::fmt::Display) -> CliError {
+    let msg = e.to_string();
+    if msg.contains("Broken pipe") || msg.contains("os error 32") {
+        CliError::BrokenPipe
+    } else {
+        CliError::io("<stdout>", msg)
+    }
+}
+
+/// `igmn recall`: given regions → estimates and standard deviations of the predicted regions.
+pub fn recall(model: &str, data: &str, given: &[String], predict: &[String]) -> Result<()> {
+    let net = load_model(model)?;
+    let given = split_list(given);
+    let predict = split_list(predict);
+    if predict.is_empty() {
+        return Err(CliError::Usage("--predict names no region".into()));
+    }
+    let mut table = Table::open(data)?;
+    let mut gcols = Vec::new();
+    let mut glabels = Vec::new();
+    for g in &given {
+        let r = &net.config().regions()[net.region_index(g)?];
+        for l in &r.labels {
+            gcols.push(table.column(l)?);
+            glabels.push(l.clone());
+        }
+    }
+    let mut plabels = Vec::new();
+    for p in &predict {
+        let r = &net.config().regions()[net.region_index(p)?];
+        plabels.extend(r.labels.iter().cloned());
+    }
+    // Validates the region sets once (overlap, unknown) before any output.
+    let mut a = vec![0.0; gcols.len()];
+    let mut w = stdout_writer();
+    let mut head: Vec<String> = glabels.clone();
+    head.extend(plabels.iter().cloned());
+    head.extend(plabels.iter().map(|l| format!("{l}_std")));
+    w.write_record(&head).map_err(write_err)?;
+    let flush_each = table.is_stdin();
+    let mut first = true;
+    while table.next_row(&gcols, &mut a)? {
+        let est = net.recall(&given, &a, &predict)?;
+        first = false;
+        let mut rec: Vec<String> = a.iter().map(|v| v.to_string()).collect();
+        rec.extend(est.mean.iter().map(|v| v.to_string()));
+        rec.extend(est.std_dev().iter().map(|v| v.to_string()));
+        w.write_record(&rec).map_err(write_err)?;
+        if flush_each {
+            w.flush().map_err(write_err)?;
+        }
+    }
+    if first {
+        // No rows: still check the query is valid, so mistakes are not silent.
+        if net.is_empty() {
+            return Err(igmn_core::IgmnError::EmptyModel.into());
+        }
+        net.recall(&given, &vec![0.0; gcols.len()], &predict)?;
+    }
+    w.flush().map_err(write_err)?;
+    Ok(())
+}
+
+/// `igmn cluster`: the most likely component of each row and its posterior.
+pub fn cluster(model: &str, data: &str, learn: bool, quiet: bool) -> Result<()> {
+    let mut net = load_model(model)?;
+    let mut table = Table::open(data)?;
+    let cols = model_columns(&net, &table)?;
+    let labels: Vec<String> = cols.iter().map(|&c| table.header()[c].clone()).collect();
+    let mut w = stdout_writer();
+    let mut head = labels.clone();
+    head.push("component".into());
+    head.push("posterior".into());
+    w.write_record(&head).map_err(write_err)?;
+    let mut z = vec![0.0; cols.len()];
+    let flush_each = table.is_stdin();
+    let bar = progress(&table, quiet);
+    let mut rows = 0u64;
+    while table.next_row(&cols, &mut z)? {
+        if learn {
+            net.learn(&z)?;
+        }
+        let (id, p) = net.most_likely(&z)?;
+        let mut rec: Vec<String> = z.iter().map(|v| v.to_string()).collect();
+        rec.push(id.to_string());
+        rec.push(p.to_string());
+        w.write_record(&rec).map_err(write_err)?;
+        if flush_each {
+            w.flush().map_err(write_err)?;
+        }
+        rows += 1;
+        if let Some(b) = &bar
+            && rows.is_multiple_of(1024)
+        {
+            b.set_position(table.position());
+        }
+    }
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    w.flush().map_err(write_err)?;
+    if learn {
+        net.save(model)?;
+        if !quiet {
+            eprintln!(
+                "learned {rows} rows; {} components; model saved to {model}",
+                net.len()
+            );
+        }
+    }
+    Ok(())
+}
+
+/// `igmn score`: log-likelihood of each row.
+pub fn score(model: &str, data: &str, summary: bool, quiet: bool) -> Result<()> {
+    let net = load_model(model)?;
+    let mut table = Table::open(data)?;
+    let cols = model_columns(&net, &table)?;
+    let mut w = stdout_writer();
+    if !summary {
+        w.write_record(["log_likelihood"]).map_err(write_err)?;
+    }
+    let mut z = vec![0.0; cols.len()];
+    let (mut n, mut sum, mut min) = (0u64, 0.0, f64::INFINITY);
+    let flush_each = table.is_stdin();
+    while table.next_row(&cols, &mut z)? {
+        let ll = net.log_likelihood(&z)?;
+        n += 1;
+        sum += ll;
+        min = min.min(ll);
+        if !summary {
+            w.write_record([ll.to_string()]).map_err(write_err)?;
+            if flush_each {
+                w.flush().map_err(write_err)?;
+            }
+        }
+    }
+    w.flush().map_err(write_err)?;
+    let mean = if n > 0 { sum / n as f64 } else { f64::NAN };
+    if summary {
+        println!("rows,mean_log_likelihood,min_log_likelihood");
+        println!("{n},{mean},{min}");
+    } else if !quiet {
+        eprintln!("mean log-likelihood {mean} over {n} rows (minimum {min})");
+    }
+    Ok(())
+}
+
+#[derive(Serialize)]
+struct Inspect<'a> {
+    file: &'a str,
+    dim: usize,
+    components: usize,
+    regions: Vec<RegionOut>,
+    config: serde_json::Value,
+    effective: Effective,
+    stats: igmn_core::Stats,
+    units: Vec<ComponentOut>,
+}
+
+#[derive(Serialize)]
+struct RegionOut {
+    name: String,
+    labels: Vec<String>,
+    min: Vec<f64>,
+    max: Vec<f64>,
+}
+
+#[derive(Serialize)]
+struct Effective {
+    v_min: f64,
+    sp_min: f64,
+    novelty_threshold: f64,
+    sigma_ini: Vec<f64>,
+}
+
+#[derive(Serialize)]
+struct ComponentOut {
+    id: u64,
+    prior: f64,
+    sp: f64,
+    age: u64,
+    mean: Vec<f64>,
+    std: Vec<f64>,
+    silenced: bool,
+}
+
+/// `igmn inspect`.
+pub fn inspect(model: &str, json: bool) -> Result<()> {
+    let net = load_model(model)?;
+    let cfg = net.config();
+    let d = net.dim();
+    let mut raw = cfg.raw().clone();
+    raw.regions.clear();
+    let doc = Inspect {
+        file: model,
+        dim: d,
+        components: net.len(),
+        regions: cfg
+            .regions()
+            .iter()
+            .map(|r| RegionOut {
+                name: r.name.clone(),
+                labels: r.labels.clone(),
+                min: r.min.clone(),
+                max: r.max.clone(),
+            })
+            .collect(),
+        config: serde_json::to_value(&raw).map_err(|e| CliError::Usage(e.to_string()))?,
+        effective: Effective {
+            v_min: cfg.v_min(),
+            sp_min: cfg.sp_min(),
+            novelty_threshold: cfg.threshold(),
+            sigma_ini: cfg.sigma_ini().to_vec(),
+        },
+        stats: net.stats().clone(),
+        units: net
+            .components()
+            .map(|c| {
+                let cov = c.covariance();
+                ComponentOut {
+                    id: c.id(),
+                    prior: c.prior(),
+                    sp: c.sp(),
+                    age: c.age(),
+                    mean: c.mean().to_vec(),
+                    std: (0..d).map(|i| cov[i * d + i].max(0.0).sqrt()).collect(),
+                    silenced: c.is_silenced(),
+                }
+            })
+            .collect(),
+    };
+    let mut out = std::io::stdout().lock();
+    if json {
+        serde_json::to_writer_pretty(&mut out, &doc).map_err(write_err)?;
+        writeln!(out).map_err(write_err)?;
+        return Ok(());
+    }
+    let p = |out: &mut std::io::StdoutLock, s: String| writeln!(out, "{s}").map_err(write_err);
+    p(
+        &mut out,
+        format!("model {model}: D = {d}, {} components", net.len()),
+    )?;
+    p(&mut out, "regions:".into())?;
+    for r in &doc.regions {
+        p(
+            &mut out,
+            format!(
+                "  {:<12} columns [{}]  domain {}",
+                r.name,
+                r.labels.join(", "),
+                r.min
+                    .iter()
+                    .zip(&r.max)
+                    .map(|(a, b)| format!("[{a}, {b}]"))
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            ),
+        )?;
+    }
+    p(
+        &mut out,
+        format!(
+            "config: delta {}, novelty {:?}, reconstruction {:?}, update {:?}, after create {:?}, \
+             engine {:?}, kernel {:?}, pd loss {:?}, raw densities {}, refresh every {}",
+            raw.delta,
+            raw.novelty,
+            raw.reconstruction,
+            raw.update_form,
+            raw.after_create,
+            raw.engine,
+            raw.kernel,
+            raw.pd_loss,
+            raw.raw_densities,
+            raw.refresh_every
+        ),
+    )?;
+    p(
+        &mut out,
+        format!(
+            "effective: v_min {}, sp_min {}, novelty threshold {}",
+            cfg.v_min(),
+            cfg.sp_min(),
+            cfg.threshold()
+        ),
+    )?;
+    let st = net.stats();
+    p(
+        &mut out,
+        format!(
+            "stats: learned {}, created {}, removed {}, pd violations {}",
+            st.learned, st.created, st.removed, st.pd_violations
+        ),
+    )?;
+    p(&mut out, "components:".into())?;
+    for c in &doc.units {
+        let fmt = |v: &[f64]| {
+            v.iter()
+                .map(|x| format!("{x:.6}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        p(
+            &mut out,
+            format!(
+                "  #{:<5} prior {:.4}  sp {:.3}  age {}{}\n         mean [{}]\n         std  [{}]",
+                c.id,
+                c.prior,
+                c.sp,
+                c.age,
+                if c.silenced { "  (silenced)" } else { "" },
+                fmt(&c.mean),
+                fmt(&c.std)
+            ),
+        )?;
+    }
+    Ok(())
+}

@@ -1,0 +1,292 @@
+//! Streaming numeric CSV input: a header row naming the columns, then one vector per row.
+
+use std::fs::File;
+use std::io::{BufReader, Read};
+
+use crate::error::{CliError, Result};
+
+/// A CSV source (a file, or `-` for standard input) read row by row.
+pub struct Table {
+    name: String,
+    reader: csv::Reader<Box<dyn Read + Send>>,
+    header: Vec<String>,
+    record: csv::ByteRecord,
+    /// Total size in bytes when known (files), for progress.
+    pub size: Option<u64>,
+}
+
+impl Table {
+    /// Opens `path` (`-` is standard input) and reads its header.
+    pub fn open(path: &str) -> Result<Table> {
+        let (name, inner, size): (String, Box<dyn Read + Send>, Option<u64>) = if path == "-" {
+            let stdin = BufReader::with_capacity(1 << 16, std::io::stdin());
+            ("<stdin>".into(), Box::new(stdin), None)
+        } else {
+            let f = File::open(path).map_err(|e| CliError::io(path, e))?;
+            let size = f.metadata().ok().map(|m| m.len());
+            (
+                path.into(),
+                Box::new(BufReader::with_capacity(1 << 16, f)),
+                size,
+            )
+        };
+        let mut reader = csv::ReaderBuilder::new()
+            .has_headers(true)
+            .trim(csv::Trim::All)
+            .from_reader(inner);
+        let header: Vec<String> = reader
+            .headers()
+            .map_err(|e| csv_error(&name, e))?
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        if header.is_empty() || (header.len() == 1 && header[0].is_empty()) {
+            return Err(CliError::Empty {
+                file: name,
+                msg: "no header row (the first line must name the columns)".into(),
+            });
+        }
+        for (i, h) in header.iter().enumerate() {
+            if h.is_empty() {
+                return Err(CliError::Empty {
+                    file: name,
+                    msg: format!("column {i} has an empty name in the header"),
+                });
+            }
+            if header[..i].contains(h) {
+                return Err(CliError::Spec(format!(
+                    "{name}: column name `{h}` appears twice in the header"
+                )));
+            }
+        }
+        Ok(Table {
+            name,
+            reader,
+            header,
+            record: csv::ByteRecord::new(),
+            size,
+        })
+    }
+
+    /// The source's name for messages.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// `true` when reading standard input.
+    pub fn is_stdin(&self) -> bool {
+        self.name == "<stdin>"
+    }
+
+    /// Column names.
+    pub fn header(&self) -> &[String] {
+        &self.header
+    }
+
+    /// Index of the column called `name`.
+    pub fn column(&self, name: &str) -> Result<usize> {
+        self.header
+            .iter()
+            .position(|h| h == name)
+            .ok_or_else(|| CliError::UnknownColumn {
+                file: self.name.clone(),
+                column: name.to_string(),
+                available: self.header.join(", "),
+            })
+    }
+
+    /// Bytes read so far.
+    pub fn position(&self) -> u64 {
+        self.reader.position().byte()
+    }
+
+    /// Reads the next row's values at `cols` into `out` (in that order). `Ok(false)` at the end.
+    pub fn next_row(&mut self, cols: &[usize], out: &mut [f64]) -> Result<bool> {
+        if !self
+            .reader
+            .read_byte_record(&mut self.record)
+            .map_err(|e| csv_error(&self.name, e))?
+        {
+            return Ok(false);
+        }
+        let line = self.record.position().map_or(0, |p| p.line());
+        for (o, &c) in out.iter_mut().zip(cols) {
+            let cell = &self.record[c];
+            let bad = |msg: &'static str| CliError::Cell {
+                file: self.name.clone(),
+                line,
+                column: self.header[c].clone(),
+                value: String::from_utf8_lossy(cell).into_owned(),
+                msg,
+            };
+            let text = std::str::from_utf8(cell).map_err(|_| bad("not UTF-8"))?;
+            let v: f64 = text.parse().map_err(|_| bad("not a number"))?;
+            if !v.is_finite() {
+                return Err(bad("not a finite number"));
+            }
+            *o = v;
+        }
+        Ok(true)
+    }
+
+    /// The line number of the row last read.
+    pub fn line(&self) -> u64 {
+        self.record.position().map_or(0, |p| p.line())
+    }
+}
+
+fn csv_error(name: &str, e: csv::Error) -> CliError {
+    let line = e.position().map_or(0, |p| p.line());
+    let msg = match e.kind() {
+        csv::ErrorKind::UnequalLengths {
+            expected_len, len, ..
+        } => {
+            format!("{len} fields, but the header has {expected_len}")
+        }
+        csv::ErrorKind::Utf8 { .. } => "invalid UTF-8".to_string(),
+        csv::ErrorKind::Io(io) => io.to_string(),
+        _ => e.to_string(),
+    };
+    CliError::Csv {
+        file: name.to_string(),
+        line,
+        msg,
+    }
+}
+
+/// Reads a ranges file: two rows (minimum, maximum), either with a header naming the columns
+/// or, without a header, one value per column of the data in order. Returns (min, max) per data
+/// column.
+pub fn read_ranges(path: &str, header: &[String]) -> Result<(Vec<f64>, Vec<f64>)> {
+    let text = std::fs::read_to_string(path).map_err(|e| CliError::io(path, e))?;
+    let rows: Vec<Vec<&str>> = text
+        .lines()
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| l.split(',').map(str::trim).collect())
+        .collect();
+    let spec = |m: String| CliError::Spec(format!("{path}: {m}"));
+    let named = rows
+        .first()
+        .is_some_and(|r| r.iter().any(|c| c.parse::<f64>().is_err()));
+    let (names, data): (Option<&Vec<&str>>, &[Vec<&str>]) = if named {
+        (rows.first(), &rows[1..])
+    } else {
+        (None, &rows[..])
+    };
+    if data.len() != 2 {
+        return Err(spec(format!(
+            "expected two rows of numbers (minimum, then maximum), found {}",
+            data.len()
+        )));
+    }
+    let parse = |row: &[&str], what: &str| -> Result<Vec<f64>> {
+        row.iter()
+            .enumerate()
+            .map(|(i, c)| {
+                c.parse::<f64>()
+                    .ok()
+                    .filter(|v| v.is_finite())
+                    .ok_or_else(|| {
+                        spec(format!(
+                            "{what} of column {i} is not a finite number: `{c}`"
+                        ))
+                    })
+            })
+            .collect()
+    };
+    let lo = parse(&data[0], "minimum")?;
+    let hi = parse(&data[1], "maximum")?;
+    if lo.len() != hi.len() {
+        return Err(spec("the two rows have different lengths".into()));
+    }
+    match names {
+        None => {
+            if lo.len() != header.len() {
+                return Err(spec(format!(
+                    "{} values per row, but the data has {} columns",
+                    lo.len(),
+                    header.len()
+                )));
+            }
+            Ok((lo, hi))
+        }
+        Some(names) => {
+            if names.len() != lo.len() {
+                return Err(spec(
+                    "the header and the rows have different lengths".into(),
+                ));
+            }
+            let mut out_lo = Vec::with_capacity(header.len());
+            let mut out_hi = Vec::with_capacity(header.len());
+            for h in header {
+                let i = names
+                    .iter()
+                    .position(|n| n == h)
+                    .ok_or_else(|| spec(format!("no range for column `{h}`")))?;
+                out_lo.push(lo[i]);
+                out_hi.push(hi[i]);
+            }
+            Ok((out_lo, out_hi))
+        }
+    }
+}
+
+/// A block of parsed rows: values row-major, the line of each row, and the byte position after
+/// the block.
+pub struct Block {
+    /// `rows × width` values.
+    pub values: Vec<f64>,
+    /// Line number of each row.
+    pub lines: Vec<u64>,
+    /// Bytes read so far.
+    pub position: u64,
+}
+
+/// Parses `table` on a second thread, `rows` rows at a time, so that parsing overlaps with
+/// learning: on two cores the command then runs at the speed of the slower of the two instead of
+/// their sum. Errors arrive in order, after every row before them.
+pub fn parse_ahead(
+    mut table: Table,
+    cols: Vec<usize>,
+    rows: usize,
+) -> std::sync::mpsc::Receiver<Result<Block>> {
+    let (tx, rx) = std::sync::mpsc::sync_channel(4);
+    std::thread::spawn(move || {
+        let w = cols.len();
+        let mut z = vec![0.0; w];
+        loop {
+            let mut block = Block {
+                values: Vec::with_capacity(rows * w),
+                lines: Vec::with_capacity(rows),
+                position: 0,
+            };
+            let mut failed = None;
+            while block.lines.len() < rows {
+                match table.next_row(&cols, &mut z) {
+                    Ok(true) => {
+                        block.values.extend_from_slice(&z);
+                        block.lines.push(table.line());
+                    }
+                    Ok(false) => break,
+                    Err(e) => {
+                        failed = Some(e);
+                        break;
+                    }
+                }
+            }
+            block.position = table.position();
+            let last = failed.is_some() || block.lines.len() < rows;
+            if !block.lines.is_empty() && tx.send(Ok(block)).is_err() {
+                return;
+            }
+            if let Some(e) = failed {
+                let _ = tx.send(Err(e));
+                return;
+            }
+            if last {
+                return;
+            }
+        }
+    });
+    rx
+}

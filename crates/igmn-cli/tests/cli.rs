@@ -1,0 +1,412 @@
+//! End-to-end tests of the `igmn` binary on small CSV files.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_igmn"))
+}
+
+struct Dir(PathBuf);
+
+impl Dir {
+    fn new(tag: &str) -> Dir {
+        let p = std::env::temp_dir().join(format!("igmn-cli-{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&p);
+        std::fs::create_dir_all(&p).unwrap();
+        Dir(p)
+    }
+    fn path(&self, name: &str) -> PathBuf {
+        self.0.join(name)
+    }
+    fn write(&self, name: &str, text: &str) -> PathBuf {
+        let p = self.path(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+}
+
+impl Drop for Dir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn run(args: &[&str]) -> Output {
+    bin().args(args).output().unwrap()
+}
+
+fn run_stdin(args: &[&str], input: &str) -> Output {
+    let mut child = bin()
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(input.as_bytes())
+        .unwrap();
+    child.wait_with_output().unwrap()
+}
+
+fn ok(o: &Output) -> String {
+    assert!(
+        o.status.success(),
+        "failed: {}\n{}",
+        o.status,
+        String::from_utf8_lossy(&o.stderr)
+    );
+    String::from_utf8(o.stdout.clone()).unwrap()
+}
+
+fn fails_with(o: &Output, needle: &str) {
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "should fail; stderr: {err}");
+    assert!(err.contains(needle), "stderr `{err}` lacks `{needle}`");
+}
+
+/// Noisy sine: x swept over [−π, π], y = sin x + small deterministic noise.
+fn sine_csv(n: usize) -> String {
+    let mut s = String::from("x,y\n");
+    let mut h: u64 = 12345;
+    for i in 0..n {
+        h = h
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        let noise = ((h >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.04;
+        let x = -std::f64::consts::PI + 2.0 * std::f64::consts::PI * i as f64 / n as f64;
+        s.push_str(&format!("{x},{}\n", x.sin() + noise));
+    }
+    s
+}
+
+fn parse_csv(text: &str) -> (Vec<String>, Vec<Vec<f64>>) {
+    let mut lines = text.lines();
+    let head = lines.next().unwrap().split(',').map(String::from).collect();
+    let rows = lines
+        .map(|l| l.split(',').map(|c| c.parse().unwrap()).collect())
+        .collect();
+    (head, rows)
+}
+
+#[test]
+fn learn_inspect_recall_recovers_the_sine() {
+    let d = Dir::new("sine");
+    let data = d.write("sine.csv", &sine_csv(2000));
+    let model = d.path("m.igmn");
+    let (data, model) = (data.to_str().unwrap(), model.to_str().unwrap());
+    ok(&run(&[
+        "learn",
+        data,
+        "--model",
+        model,
+        "--range-from-data",
+        "--quiet",
+    ]));
+    let text = ok(&run(&["inspect", "--model", model]));
+    assert!(text.contains("D = 2"), "{text}");
+    let json = ok(&run(&["inspect", "--model", model, "--json"]));
+    assert!(json.contains("\"components\""));
+    // Recall y at fresh x values from stdin.
+    let mut query = String::from("x\n");
+    let xs: Vec<f64> = (0..200).map(|i| -3.0 + 6.0 * i as f64 / 199.0).collect();
+    for x in &xs {
+        query.push_str(&format!("{x}\n"));
+    }
+    let out = ok(&run_stdin(
+        &[
+            "recall",
+            "--model",
+            model,
+            "--given",
+            "x",
+            "--predict",
+            "y",
+            "-",
+        ],
+        &query,
+    ));
+    let (head, rows) = parse_csv(&out);
+    assert_eq!(head, vec!["x", "y", "y_std"]);
+    assert_eq!(rows.len(), xs.len());
+    let rmse = (rows
+        .iter()
+        .map(|r| (r[1] - r[0].sin()).powi(2))
+        .sum::<f64>()
+        / rows.len() as f64)
+        .sqrt();
+    // Same bound as the library's sine test: well inside ε_max's tolerance of 0.2 in y.
+    assert!(rmse < 0.1, "RMSE {rmse}");
+    assert!(rows.iter().all(|r| r[2] > 0.0));
+    // Score: every row gets a finite log-likelihood; summary gives the mean.
+    let s = ok(&run(&["score", "--model", model, data, "--summary"]));
+    assert!(s.starts_with("rows,mean_log_likelihood"), "{s}");
+    let per_row = ok(&run(&["score", "--model", model, data, "--quiet"]));
+    assert_eq!(per_row.lines().count(), 2001);
+}
+
+#[test]
+fn cluster_gives_one_component_per_blob() {
+    let d = Dir::new("blobs");
+    // Four well-separated blobs, visited one after another (a data flow).
+    let centres = [(1.0, 1.0), (9.0, 1.0), (1.0, 9.0), (9.0, 9.0)];
+    let mut s = String::from("a,b\n");
+    let mut h: u64 = 7;
+    let mut rnd = || {
+        h = h
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (h >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    for &(cx, cy) in &centres {
+        for _ in 0..300 {
+            s.push_str(&format!("{},{}\n", cx + 0.6 * rnd(), cy + 0.6 * rnd()));
+        }
+    }
+    let data = d.write("blobs.csv", &s);
+    let ranges = d.write("ranges.csv", "a,b\n0,0\n10,10\n");
+    let model = d.path("m.igmn");
+    let (data, ranges, model) = (
+        data.to_str().unwrap(),
+        ranges.to_str().unwrap(),
+        model.to_str().unwrap(),
+    );
+    ok(&run(&[
+        "learn",
+        data,
+        "--model",
+        model,
+        "--ranges",
+        ranges,
+        "--regions",
+        "p:a+b",
+        "--beta",
+        "0.01",
+        "--delta",
+        "0.05",
+        "--quiet",
+    ]));
+    let out = ok(&run(&["cluster", "--model", model, data]));
+    let (head, rows) = parse_csv(&out);
+    assert_eq!(head, vec!["a", "b", "component", "posterior"]);
+    let mut seen: Vec<f64> = Vec::new();
+    for (b, chunk) in rows.chunks(300).enumerate() {
+        let c = chunk[0][2];
+        assert!(
+            chunk.iter().all(|r| r[2] == c),
+            "blob {b} split over components"
+        );
+        assert!(!seen.contains(&c), "blob {b} shares component {c}");
+        seen.push(c);
+    }
+    let json = ok(&run(&["inspect", "--model", model, "--json"]));
+    assert!(json.contains("\"components\": 4"), "{json}");
+}
+
+#[test]
+fn learning_from_a_pipe_and_continuing() {
+    let d = Dir::new("pipe");
+    let ranges = d.write("r.csv", "-3.2,-1.2\n3.2,1.2\n");
+    let model = d.path("m.igmn");
+    let (ranges, model) = (ranges.to_str().unwrap(), model.to_str().unwrap());
+    let csv = sine_csv(500);
+    ok(&run_stdin(
+        &["learn", "-", "--model", model, "--ranges", ranges, "-q"],
+        &csv,
+    ));
+    let before = std::fs::read(model).unwrap();
+    ok(&run_stdin(&["learn", "-", "--model", model, "-q"], &csv));
+    assert_ne!(
+        std::fs::read(model).unwrap(),
+        before,
+        "continued learning changes the model"
+    );
+    // cluster --learn updates it too.
+    let mid = std::fs::read(model).unwrap();
+    ok(&run_stdin(
+        &["cluster", "--model", model, "-", "--learn", "-q"],
+        &csv,
+    ));
+    assert_ne!(std::fs::read(model).unwrap(), mid);
+}
+
+/// Every error exits non-zero with a message a user can act on, and leaves the model as it was.
+#[test]
+fn errors_are_reported_and_leave_the_model_unchanged() {
+    let d = Dir::new("errors");
+    let good = d.write("good.csv", &sine_csv(300));
+    let model = d.path("m.igmn");
+    let (good, model) = (good.to_str().unwrap(), model.to_str().unwrap());
+    ok(&run(&[
+        "learn",
+        good,
+        "--model",
+        model,
+        "--range-from-data",
+        "-q",
+    ]));
+    let before = std::fs::read(model).unwrap();
+    let unchanged = || assert_eq!(std::fs::read(model).unwrap(), before, "model changed");
+    let write = |name: &str, text: &str| d.write(name, text).to_str().unwrap().to_string();
+
+    let ragged = write("ragged.csv", "x,y\n0.1,0.2\n0.3\n");
+    fails_with(
+        &run(&["learn", &ragged, "--model", model]),
+        "line 3: 1 fields, but the header has 2",
+    );
+    unchanged();
+    let text = write("text.csv", "x,y\n0.1,0.2\n0.3,abc\n");
+    fails_with(
+        &run(&["learn", &text, "--model", model]),
+        "line 3, column `y`: not a number (`abc`)",
+    );
+    unchanged();
+    let nan = write("nan.csv", "x,y\n0.1,NaN\n");
+    fails_with(
+        &run(&["learn", &nan, "--model", model]),
+        "line 2, column `y`: not a finite number",
+    );
+    unchanged();
+    let inf = write("inf.csv", "x,y\n0.1,0.2\n0.1,-inf\n");
+    fails_with(
+        &run(&["learn", &inf, "--model", model]),
+        "not a finite number",
+    );
+    unchanged();
+    // Dimension mismatch with the model: the data lacks a column the model needs.
+    let lacks = write("lacks.csv", "x,z\n0.1,0.2\n");
+    fails_with(&run(&["learn", &lacks, "--model", model]), "no column `y`");
+    fails_with(
+        &run(&["cluster", "--model", model, &lacks]),
+        "no column `y`",
+    );
+    fails_with(&run(&["score", "--model", model, &lacks]), "no column `y`");
+    unchanged();
+    // Unknown names.
+    fails_with(
+        &run(&[
+            "recall",
+            "--model",
+            model,
+            "--given",
+            "nope",
+            "--predict",
+            "y",
+            good,
+        ]),
+        "unknown region `nope`",
+    );
+    fails_with(
+        &run(&[
+            "recall",
+            "--model",
+            model,
+            "--given",
+            "x",
+            "--predict",
+            "x",
+            good,
+        ]),
+        "recalled from itself",
+    );
+    fails_with(
+        &run(&[
+            "learn",
+            good,
+            "--model",
+            model,
+            "--new",
+            "--range-from-data",
+            "--regions",
+            "a:x+q",
+        ]),
+        "`q` is neither a column name",
+    );
+    unchanged();
+    // Settings cannot silently be ignored when continuing.
+    fails_with(
+        &run(&["learn", good, "--model", model, "--delta", "0.5"]),
+        "--delta would be ignored",
+    );
+    unchanged();
+    // A new model needs domains; stdin cannot give them from data; constant columns are empty.
+    let fresh = d.path("fresh.igmn");
+    let fresh = fresh.to_str().unwrap();
+    fails_with(
+        &run(&["learn", good, "--model", fresh]),
+        "--ranges FILE or --range-from-data",
+    );
+    fails_with(
+        &run_stdin(
+            &["learn", "-", "--model", fresh, "--range-from-data"],
+            &sine_csv(10),
+        ),
+        "standard input can be read only once",
+    );
+    let constant = write("constant.csv", "x,y\n1,0.5\n1,0.7\n");
+    fails_with(
+        &run(&["learn", &constant, "--model", fresh, "--range-from-data"]),
+        "column `x` is constant",
+    );
+    let bad_ranges = write("badr.csv", "0,0\n1\n");
+    fails_with(
+        &run(&["learn", good, "--model", fresh, "--ranges", &bad_ranges]),
+        "different lengths",
+    );
+    let bad_delta = run(&[
+        "learn",
+        good,
+        "--model",
+        fresh,
+        "--range-from-data",
+        "--delta",
+        "-1",
+    ]);
+    fails_with(&bad_delta, "invalid parameter `delta`");
+    assert!(!Path::new(fresh).exists(), "no model is written on failure");
+    // Unreadable and corrupt model files.
+    fails_with(
+        &run(&["inspect", "--model", "/nonexistent/m.igmn"]),
+        "no such model file",
+    );
+    let corrupt = write("corrupt.igmn", "IGMN-RS\0garbage garbage garbage");
+    fails_with(
+        &run(&["inspect", "--model", &corrupt]),
+        "corrupt or unsupported model file",
+    );
+    let mut truncated = before.clone();
+    truncated.truncate(before.len() / 2);
+    let trunc = d.path("trunc.igmn");
+    std::fs::write(&trunc, &truncated).unwrap();
+    fails_with(
+        &run(&["score", "--model", trunc.to_str().unwrap(), good]),
+        "truncated",
+    );
+    fails_with(
+        &run(&["learn", good, "--model", trunc.to_str().unwrap()]),
+        "corrupt",
+    );
+    assert_eq!(std::fs::read(&trunc).unwrap(), truncated);
+    // Empty input.
+    let empty = write("empty.csv", "");
+    fails_with(&run(&["learn", &empty, "--model", model]), "no header row");
+    unchanged();
+}
+
+#[test]
+fn help_prints_the_library_defaults() {
+    let out = ok(&run(&["learn", "--help"]));
+    for needle in [
+        "[default: 0.01]",
+        "[default: 0.1]",
+        "[default: exact]",
+        "[default: fast]",
+    ] {
+        assert!(out.contains(needle), "help lacks {needle}");
+    }
+}
