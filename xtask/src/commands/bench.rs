@@ -3,12 +3,20 @@
 use super::{cargo, root, run_checked};
 
 /// (name, package, bench target, what it measures)
-const BENCHES: &[(&str, &str, &str, &str)] = &[(
-    "core",
-    "igmn-core",
-    "core",
-    "learn/recall per vector vs D and K, both engines; the four benchmark streams",
-)];
+const BENCHES: &[(&str, &str, &str, &str)] = &[
+    (
+        "core",
+        "igmn-core",
+        "core",
+        "learn/recall per vector vs D and K, both engines; the four benchmark streams",
+    ),
+    (
+        "sim",
+        "igmn-sim",
+        "sim",
+        "sonar and laser scans, pendulum and soccer steps",
+    ),
+];
 
 /// Runs the named benchmarks (all when `names` is empty).
 pub fn run(names: &[String], quick: bool) -> Result<(), String> {

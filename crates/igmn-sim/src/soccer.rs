@@ -1,0 +1,300 @@
+//! The robot-soccer task: a ball on the field of [`World::soccer_field`], pushed by the robot.
+
+use serde::{Deserialize, Serialize};
+
+use crate::env::{Environment, Step, check_action};
+use crate::error::{Result, SimError};
+use crate::geometry::{Circle, Segment, Vec2};
+use crate::noise::Noise;
+use crate::robot::{Robot, RobotParams};
+use crate::sensors::SonarArray;
+use crate::world::World;
+
+/// Parameters of the task; defaults are the paper's where it gives them.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SoccerParams {
+    /// Control step (s).
+    pub dt: f64,
+    /// Episode limit t_max (s).
+    pub max_time: f64,
+    /// Ball radius (m): 70 cm circumference.
+    pub ball_radius: f64,
+    /// Ball mass (kg).
+    pub ball_mass: f64,
+    /// Rolling-friction deceleration (m/s²).
+    pub rolling_decel: f64,
+    /// Restitution of ball–wall and ball–post impacts.
+    pub wall_restitution: f64,
+    /// Restitution of ball–robot impacts (low, so the robot can lead the ball).
+    pub robot_restitution: f64,
+    /// Field length L (m), along x.
+    pub field_length: f64,
+    /// Field width (m), along y.
+    pub field_width: f64,
+    /// Half the goal width (m).
+    pub goal_half_width: f64,
+    /// Ball sub-steps per control step.
+    pub substeps: usize,
+}
+
+impl Default for SoccerParams {
+    fn default() -> Self {
+        SoccerParams {
+            dt: 0.05,
+            max_time: 300.0,
+            ball_radius: 0.70 / (2.0 * std::f64::consts::PI),
+            ball_mass: 0.45,
+            rolling_decel: 0.3,
+            wall_restitution: 0.6,
+            robot_restitution: 0.2,
+            field_length: 18.0,
+            field_width: 12.0,
+            goal_half_width: 1.0,
+            substeps: 10,
+        }
+    }
+}
+
+/// The ball: position and velocity.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Ball {
+    /// Centre (m).
+    pub pos: Vec2,
+    /// Velocity (m/s).
+    pub vel: Vec2,
+}
+
+/// How an episode ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Outcome {
+    /// Still playing.
+    Playing,
+    /// The ball entered the goal at x = +L/2 (+10).
+    Goal,
+    /// The ball left the field (−10).
+    Out,
+    /// t_max reached.
+    Timeout,
+}
+
+/// Reflects `vel` off a surface with unit normal `n` (pointing towards the ball) when the ball
+/// moves into it: the normal component is reversed and scaled by `e`, the tangential one kept.
+pub fn bounce(vel: Vec2, n: Vec2, e: f64) -> Vec2 {
+    let vn = vel.dot(n);
+    if vn >= 0.0 {
+        return vel;
+    }
+    vel.minus(n.scale((1.0 + e) * vn))
+}
+
+/// The task: robot, ball, sonars, reward of the paper's equation 7.
+#[derive(Debug, Clone)]
+pub struct Soccer {
+    /// Parameters.
+    pub params: SoccerParams,
+    /// The field.
+    pub world: World,
+    /// The robot.
+    pub robot: Robot,
+    /// The ball.
+    pub ball: Ball,
+    /// The sonar ring (it sees walls, posts and the ball).
+    pub sonar: SonarArray,
+    /// Time since the episode started (s).
+    pub time: f64,
+    /// How the episode stands.
+    pub outcome: Outcome,
+    noise: Noise,
+}
+
+impl Soccer {
+    /// A task on the standard field (call `reset` to start).
+    pub fn new(params: SoccerParams) -> Self {
+        let world = World::soccer_field();
+        let robot = Robot::new(RobotParams::pioneer(), world.start, 0);
+        Soccer {
+            params,
+            robot,
+            world,
+            ball: Ball::default(),
+            sonar: SonarArray::pioneer(),
+            time: 0.0,
+            outcome: Outcome::Playing,
+            noise: Noise::new(0),
+        }
+    }
+
+    /// The ball as an obstacle for rays.
+    pub fn ball_circle(&self) -> Circle {
+        Circle {
+            c: self.ball.pos,
+            r: self.params.ball_radius,
+        }
+    }
+
+    /// Centre of the target goal.
+    pub fn goal_centre(&self) -> Vec2 {
+        Vec2::new(0.5 * self.params.field_length, 0.0)
+    }
+
+    /// Distance robot–ball and ball–goal.
+    pub fn distances(&self) -> (f64, f64) {
+        (
+            self.robot.pose.pos().dist(self.ball.pos),
+            self.ball.pos.dist(self.goal_centre()),
+        )
+    }
+
+    /// Advances the ball by `h` seconds: rolling friction, then impacts with walls, posts and
+    /// the robot body (moving with linear velocity `rv` and angular velocity `rw`).
+    pub fn advance_ball(&mut self, h: f64, rv: Vec2, rw: f64) {
+        let p = self.params;
+        let r = p.ball_radius;
+        let speed = self.ball.vel.norm();
+        if speed > 0.0 {
+            let s2 = (speed - p.rolling_decel * h).max(0.0);
+            self.ball.vel = self.ball.vel.scale(s2 / speed);
+        }
+        self.ball.pos = self.ball.pos.plus(self.ball.vel.scale(h));
+        for s in &self.world.walls {
+            collide_segment(&mut self.ball, s, r, p.wall_restitution);
+        }
+        for c in &self.world.circles {
+            let d = self.ball.pos.minus(c.c);
+            let dist = d.norm();
+            if dist < r + c.r && dist > 0.0 {
+                let n = d.scale(1.0 / dist);
+                self.ball.pos = c.c.plus(n.scale(r + c.r));
+                self.ball.vel = bounce(self.ball.vel, n, p.wall_restitution);
+            }
+        }
+        let body = self.robot.body();
+        let q = body.closest(self.ball.pos);
+        let d = self.ball.pos.minus(q);
+        let dist = d.norm();
+        if dist < r {
+            let n = if dist > 1e-12 {
+                d.scale(1.0 / dist)
+            } else {
+                self.ball
+                    .pos
+                    .minus(body.centre)
+                    .scale(1.0 / self.ball.pos.dist(body.centre).max(1e-12))
+            };
+            self.ball.pos = q.plus(n.scale(r));
+            // Velocity of the body at the contact point.
+            let arm = q.minus(body.centre);
+            let vc = rv.plus(Vec2::new(-rw * arm.y, rw * arm.x));
+            let rel = bounce(self.ball.vel.minus(vc), n, p.robot_restitution);
+            self.ball.vel = rel.plus(vc);
+        }
+    }
+
+    fn judge(&mut self) {
+        let p = self.params;
+        let (hx, hy) = (0.5 * p.field_length, 0.5 * p.field_width);
+        let b = self.ball.pos;
+        if b.x > hx && b.y.abs() < p.goal_half_width {
+            self.outcome = Outcome::Goal;
+        } else if b.x.abs() > hx || b.y.abs() > hy {
+            self.outcome = Outcome::Out;
+        } else if self.time >= p.max_time - 1e-9 {
+            self.outcome = Outcome::Timeout;
+        }
+    }
+
+    /// Places the robot at the start and the ball at `ball` (at rest), and starts an episode.
+    pub fn reset_with_ball(&mut self, ball: Vec2, seed: u64) -> Vec<f64> {
+        self.robot = Robot::new(RobotParams::pioneer(), self.world.start, seed);
+        self.ball = Ball {
+            pos: ball,
+            vel: Vec2::default(),
+        };
+        self.time = 0.0;
+        self.outcome = Outcome::Playing;
+        self.noise = Noise::new(seed ^ 0x0050_CCE2);
+        self.observe()
+    }
+
+    fn observe(&mut self) -> Vec<f64> {
+        let ball = [self.ball_circle()];
+        self.sonar
+            .scan(&self.world, &self.robot.pose, &ball, Some(&mut self.noise))
+    }
+
+    /// Reward of the paper's equation 7 for the current state.
+    pub fn reward(&self) -> f64 {
+        match self.outcome {
+            Outcome::Goal => 10.0,
+            Outcome::Out => -10.0,
+            _ => {
+                let l = self.params.field_length;
+                let (drb, dbg) = self.distances();
+                (1.0 / (4.0 * l)) * -drb + (2.0 / l) * -dbg
+            }
+        }
+    }
+}
+
+fn collide_segment(ball: &mut Ball, s: &Segment, r: f64, e: f64) {
+    let q = s.closest(ball.pos);
+    let d = ball.pos.minus(q);
+    let dist = d.norm();
+    if dist < r && dist > 0.0 {
+        let n = d.scale(1.0 / dist);
+        ball.pos = q.plus(n.scale(r));
+        ball.vel = bounce(ball.vel, n, e);
+    }
+}
+
+impl Environment for Soccer {
+    fn observation_dim(&self) -> usize {
+        self.sonar.len()
+    }
+    fn action_dim(&self) -> usize {
+        2
+    }
+    fn action_bounds(&self) -> Vec<(f64, f64)> {
+        let m = self.robot.params.max_wheel_speed;
+        vec![(-m, m), (-m, m)]
+    }
+    /// Robot at (−6, 0) facing +x; ball at rest 1–4 m ahead within ±40° (in sonar view).
+    fn reset(&mut self, seed: u64) -> Vec<f64> {
+        let mut n = Noise::new(seed);
+        let start = self.world.start;
+        let ball = loop {
+            let d = n.range(1.0, 4.0);
+            let a = n.range(-40f64.to_radians(), 40f64.to_radians());
+            let p = start.pos().plus(Vec2::from_angle(start.theta + a).scale(d));
+            if p.y.abs() < 0.5 * self.params.field_width - 0.5 {
+                break p;
+            }
+        };
+        self.reset_with_ball(ball, seed)
+    }
+    /// Action (left, right wheel speed). Observation: the eight sonar readings.
+    fn step(&mut self, action: &[f64]) -> Result<Step> {
+        if self.outcome != Outcome::Playing {
+            return Err(SimError::EpisodeOver);
+        }
+        check_action(action, 2)?;
+        let p = self.params;
+        let before = self.robot.pose;
+        self.robot
+            .step(&self.world, &[], action[0], action[1], p.dt)?;
+        let after = self.robot.pose;
+        let rv = after.pos().minus(before.pos()).scale(1.0 / p.dt);
+        let rw = crate::geometry::wrap_angle(after.theta - before.theta) / p.dt;
+        let n = p.substeps.max(1);
+        for _ in 0..n {
+            self.advance_ball(p.dt / n as f64, rv, rw);
+        }
+        self.time += p.dt;
+        self.judge();
+        Ok(Step {
+            observation: self.observe(),
+            reward: self.reward(),
+            done: self.outcome != Outcome::Playing,
+        })
+    }
+}

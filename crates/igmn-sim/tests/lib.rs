@@ -1,0 +1,5 @@
+//! Integration tests of igmn-sim (one test binary).
+
+mod physics;
+mod robot;
+mod sensing;

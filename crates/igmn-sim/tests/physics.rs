@@ -1,0 +1,197 @@
+//! Pendulum and soccer physics, and the environment interface.
+
+use igmn_sim::*;
+
+#[test]
+fn pendulum_conserves_energy_without_friction_and_torque() {
+    let params = PendulumParams {
+        friction: 0.0,
+        ..PendulumParams::default()
+    };
+    let mut p = Pendulum::new(params);
+    p.reset_to(2.0, 0.5);
+    let e0 = p.energy();
+    let mut worst: f64 = 0.0;
+    for _ in 0..1000 {
+        p.advance(0.0);
+        worst = worst.max((p.energy() - e0).abs());
+    }
+    assert!((p.time - 20.0).abs() < 1e-9);
+    assert!(worst < 1e-6 * e0.abs().max(1.0), "energy drift {worst}");
+}
+
+#[test]
+fn the_hanging_position_is_stable_and_upright_is_not() {
+    let mut p = Pendulum::new(PendulumParams::default());
+    p.reset_to(std::f64::consts::PI + 0.1, 0.0);
+    for _ in 0..1000 {
+        p.advance(0.0);
+        assert!((p.theta - std::f64::consts::PI).abs() <= 0.1 + 1e-9);
+    }
+    p.reset_to(0.01, 0.0);
+    for _ in 0..200 {
+        p.advance(0.0);
+    }
+    assert!(p.theta.abs() > 1.0, "upright falls");
+}
+
+#[test]
+fn over_rotation_ends_the_episode_and_steps_then_fail() {
+    let mut p = Pendulum::new(PendulumParams::default());
+    p.reset_to(0.0, 12.0);
+    let mut done = false;
+    let mut n = 0;
+    while !done {
+        let s = p.step(&[5.0]).unwrap();
+        done = s.done;
+        n += 1;
+    }
+    assert!(p.theta.abs() > 5.0 * std::f64::consts::PI);
+    assert!(n < 1000, "ended early, after {n} steps");
+    assert_eq!(p.step(&[0.0]), Err(SimError::EpisodeOver));
+    // A full episode without over-rotation lasts 20 s = 1000 steps; t_up is measured.
+    let obs = p.reset(42);
+    assert!(obs[0].abs() <= std::f64::consts::PI && obs[1] == 0.0);
+    let mut steps = 0;
+    loop {
+        let s = p.step(&[0.0]).unwrap();
+        steps += 1;
+        assert!((s.reward - p.theta.cos()).abs() < 1e-15);
+        if s.done {
+            break;
+        }
+    }
+    assert_eq!(steps, 1000);
+    assert!(p.t_up >= 0.0 && p.t_up <= 20.0);
+    assert!(p.step(&[0.0, 1.0]).is_err());
+    p.reset(1);
+    assert!(matches!(
+        p.step(&[0.0, 1.0]),
+        Err(SimError::Dimension { .. })
+    ));
+    assert!(matches!(
+        p.step(&[f64::NAN]),
+        Err(SimError::NonFinite { .. })
+    ));
+}
+
+#[test]
+fn a_ball_pushed_into_the_goal_is_a_goal() {
+    let mut g = Soccer::new(SoccerParams::default());
+    g.reset_with_ball(Vec2::new(8.0, 0.0), 1);
+    g.ball.vel = Vec2::new(2.0, 0.0);
+    let mut last = None;
+    for _ in 0..200 {
+        let s = g.step(&[0.0, 0.0]).unwrap();
+        if s.done {
+            last = Some(s);
+            break;
+        }
+    }
+    let s = last.expect("episode ends");
+    assert_eq!(g.outcome, Outcome::Goal);
+    assert_eq!(s.reward, 10.0);
+}
+
+#[test]
+fn the_robot_pushes_the_ball_into_the_goal() {
+    let mut g = Soccer::new(SoccerParams::default());
+    // Ball right in front of the robot, on the line to the goal; drive straight.
+    g.reset_with_ball(Vec2::new(-5.6, 0.0), 1);
+    let mut outcome = Outcome::Playing;
+    for _ in 0..2000 {
+        let s = g.step(&[0.8, 0.8]).unwrap();
+        if s.done {
+            outcome = g.outcome;
+            break;
+        }
+    }
+    assert_eq!(outcome, Outcome::Goal, "ball at {:?}", g.ball.pos);
+}
+
+#[test]
+fn a_ball_leaving_the_field_ends_with_minus_ten() {
+    let mut g = Soccer::new(SoccerParams::default());
+    g.reset_with_ball(Vec2::new(0.0, 5.5), 1);
+    g.ball.vel = Vec2::new(0.0, 3.0);
+    let mut end = None;
+    for _ in 0..100 {
+        let s = g.step(&[0.0, 0.0]).unwrap();
+        if s.done {
+            end = Some(s);
+            break;
+        }
+    }
+    assert_eq!(end.unwrap().reward, -10.0);
+    assert_eq!(g.outcome, Outcome::Out);
+    assert_eq!(g.step(&[0.0, 0.0]), Err(SimError::EpisodeOver));
+}
+
+#[test]
+fn ball_wall_bounce_conserves_momentum_up_to_restitution() {
+    let e = 0.6;
+    let v = Vec2::new(1.5, -2.0);
+    let n = Vec2::new(0.0, 1.0);
+    let out = bounce_helper(v, n, e);
+    assert!((out.x - v.x).abs() < 1e-15, "tangential momentum kept");
+    assert!(
+        (out.y - (-e * v.y)).abs() < 1e-15,
+        "normal momentum reversed × e"
+    );
+    // In the simulation: a ball thrown at the side wall comes back with e × its normal speed.
+    let params = SoccerParams {
+        rolling_decel: 0.0,
+        ..SoccerParams::default()
+    };
+    let mut g = Soccer::new(params);
+    g.reset_with_ball(Vec2::new(0.0, 6.5), 1);
+    g.ball.vel = Vec2::new(0.4, 1.0);
+    for _ in 0..400 {
+        g.advance_ball(0.005, Vec2::default(), 0.0);
+    }
+    assert!((g.ball.vel.x - 0.4).abs() < 1e-12);
+    assert!((g.ball.vel.y + e).abs() < 1e-12, "{:?}", g.ball.vel);
+    let m = g.params.ball_mass;
+    assert!((m * g.ball.vel.y.abs() - e * m * 1.0).abs() < 1e-12);
+}
+
+fn bounce_helper(v: Vec2, n: Vec2, e: f64) -> Vec2 {
+    igmn_sim::soccer::bounce(v, n, e)
+}
+
+#[test]
+fn soccer_reward_is_equation_seven_and_reset_puts_the_ball_in_view() {
+    let mut g = Soccer::new(SoccerParams::default());
+    for seed in 0..20 {
+        let obs = g.reset(seed);
+        assert_eq!(obs.len(), 8);
+        let (drb, dbg) = g.distances();
+        assert!((1.0..=4.0 + 1e-9).contains(&drb));
+        let l = 18.0;
+        assert!((g.reward() - (-drb / (4.0 * l) - 2.0 * dbg / l)).abs() < 1e-12);
+        // The ball is inside the sonar field of view (±50° + beam) and range.
+        let rel = g.ball.pos.minus(g.robot.pose.pos());
+        assert!(rel.y.atan2(rel.x).abs() <= 40f64.to_radians() + 1e-9);
+    }
+    assert_eq!(g.action_dim(), 2);
+    assert!(matches!(g.step(&[1.0]), Err(SimError::Dimension { .. })));
+}
+
+#[test]
+fn soccer_times_out_after_t_max() {
+    let params = SoccerParams {
+        max_time: 1.0,
+        ..SoccerParams::default()
+    };
+    let mut g = Soccer::new(params);
+    g.reset(3);
+    let mut n = 0;
+    loop {
+        n += 1;
+        if g.step(&[0.0, 0.0]).unwrap().done {
+            break;
+        }
+    }
+    assert_eq!(n, 20);
+    assert_eq!(g.outcome, Outcome::Timeout);
+}

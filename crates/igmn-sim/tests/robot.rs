@@ -1,0 +1,157 @@
+//! Kinematics, collisions, odometry, controllers.
+
+use igmn_sim::*;
+use proptest::prelude::*;
+use proptest::test_runner::{Config, RngSeed};
+
+fn open_world() -> World {
+    World::new("open", Pose::new(0.0, 0.0, 0.0))
+}
+
+#[test]
+fn straight_drive_and_spot_turn_match_closed_form() {
+    let w = open_world();
+    let mut r = Robot::new(
+        RobotParams::pioneer().without_odometry_noise(),
+        Pose::new(1.0, 2.0, 0.5),
+        0,
+    );
+    r.step(&w, &[], 0.4, 0.4, 2.0).unwrap();
+    assert!((r.pose.x - (1.0 + 0.8 * 0.5f64.cos())).abs() < 1e-12);
+    assert!((r.pose.y - (2.0 + 0.8 * 0.5f64.sin())).abs() < 1e-12);
+    assert!((r.pose.theta - 0.5).abs() < 1e-12);
+    // On the spot: ω = (vr − vl)/b, position unchanged.
+    let mut r = Robot::new(RobotParams::pioneer(), Pose::new(0.0, 0.0, 0.0), 0);
+    r.step(&w, &[], -0.165, 0.165, 1.0).unwrap();
+    assert!(r.pose.pos().norm() < 1e-12);
+    assert!((r.pose.theta - 1.0).abs() < 1e-12);
+    // A constant arc: radius R = v/ω ends on the circle.
+    let mut r = Robot::new(RobotParams::pioneer(), Pose::new(0.0, 0.0, 0.0), 0);
+    let (vl, vr) = (0.3, 0.5);
+    let (v, om): (f64, f64) = (0.4, 0.2 / 0.33);
+    r.step(&w, &[], vl, vr, 1.5).unwrap();
+    let rr = v / om;
+    assert!((r.pose.x - rr * (om * 1.5).sin()).abs() < 1e-9);
+    assert!((r.pose.y - rr * (1.0 - (om * 1.5).cos())).abs() < 1e-9);
+    // Speeds are clamped to the Pioneer's maximum.
+    let mut r = Robot::new(RobotParams::pioneer(), Pose::new(0.0, 0.0, 0.0), 0);
+    let s = r.step(&w, &[], 9.0, 9.0, 1.0).unwrap();
+    assert_eq!(s.wheels, (1.2, 1.2));
+    assert!((r.pose.x - 1.2).abs() < 1e-12);
+    assert!(r.step(&w, &[], f64::NAN, 0.0, 0.1).is_err());
+}
+
+#[test]
+fn odometry_is_exact_without_noise_and_drifts_reproducibly_with_it() {
+    let world = World::six_corridors();
+    let control = WallFollower::new();
+    let sonar = SonarArray::pioneer();
+    let run = |params: RobotParams, seed: u64| {
+        let mut r = Robot::new(params, world.start, seed);
+        for _ in 0..600 {
+            let s = sonar.scan(&world, &r.pose, &[], None);
+            let (a, b) = control.command(&s);
+            assert!(!r.step(&world, &[], a, b, 0.1).unwrap().collided);
+        }
+        r
+    };
+    let exact = run(RobotParams::pioneer().without_odometry_noise(), 1);
+    assert!(exact.pose.pos().dist(exact.odom.pos()) < 1e-9);
+    assert!((exact.pose.theta - exact.odom.theta).abs() < 1e-9);
+    let a = run(RobotParams::pioneer(), 9);
+    let b = run(RobotParams::pioneer(), 9);
+    let c = run(RobotParams::pioneer(), 10);
+    assert_eq!(a.odom, b.odom, "same seed, same drift");
+    assert_ne!(a.odom, c.odom);
+    let drift = a.pose.pos().dist(a.odom.pos());
+    assert!(drift > 0.05, "odometry should drift: {drift}");
+}
+
+proptest! {
+    #![proptest_config(Config { cases: 64, rng_seed: RngSeed::Fixed(11), failure_persistence: None, ..Config::default() })]
+
+    /// Whatever the wheel commands, the body never ends a step overlapping a wall.
+    #[test]
+    fn the_robot_never_ends_inside_a_wall(cmds in prop::collection::vec((-2.0f64..2.0, -2.0f64..2.0, 0.01f64..1.5), 1..60), which in 0usize..3) {
+        let world = [World::six_corridors(), World::two_rooms(), World::mapping_loop()][which].clone();
+        let mut r = Robot::new(RobotParams::pioneer(), world.start, 0);
+        for (l, rt, dt) in cmds {
+            r.step(&world, &[], l, rt, dt).unwrap();
+            prop_assert!(!world.collides(&r.body(), &[]));
+        }
+    }
+}
+
+#[test]
+fn the_wall_follower_completes_a_lap_of_worlds_a_and_b_without_collision() {
+    for world in [World::six_corridors(), World::two_rooms()] {
+        let sonar = SonarArray::pioneer();
+        let mut robot = Robot::new(RobotParams::pioneer(), world.start, 1);
+        let mut noise = Noise::new(2);
+        let control = WallFollower::new();
+        let mut lap = LapTracker::new(&world, 1.5);
+        let mut steps = 0;
+        while steps < 6000 && !lap.done() {
+            let s = sonar.scan(&world, &robot.pose, &[], Some(&mut noise));
+            let (l, r) = control.command(&s);
+            let info = robot.step(&world, &[], l, r, 0.1).unwrap();
+            assert!(
+                !info.collided,
+                "{}: collision at {:?}",
+                world.name, robot.pose
+            );
+            lap.update(robot.pose.pos());
+            steps += 1;
+        }
+        assert!(
+            lap.done(),
+            "{}: only {} checkpoints",
+            world.name,
+            lap.reached()
+        );
+    }
+}
+
+#[test]
+fn the_waypoint_follower_drives_the_mapping_loop() {
+    let world = World::mapping_loop();
+    let mut robot = Robot::new(
+        RobotParams::pioneer().without_odometry_noise(),
+        world.start,
+        0,
+    );
+    let mut control = WaypointFollower::new(world.route.clone(), 0.5);
+    let mut lap = LapTracker::new(&world, 1.0);
+    let mut steps = 0;
+    while steps < 5000 && !lap.done() {
+        let (l, r) = control.command(&robot.pose);
+        assert!(
+            !robot.step(&world, &[], l, r, 0.1).unwrap().collided,
+            "at {:?}",
+            robot.pose
+        );
+        lap.update(robot.pose.pos());
+        steps += 1;
+    }
+    assert!(lap.done(), "reached {}", lap.reached());
+}
+
+#[test]
+fn driving_into_a_wall_stops_the_body_at_the_wall() {
+    let mut w = World::new("wall", Pose::new(0.0, 0.0, 0.0));
+    w.wall(2.0, -5.0, 2.0, 5.0);
+    let mut r = Robot::new(
+        RobotParams::pioneer().without_odometry_noise(),
+        Pose::new(0.0, 0.0, 0.0),
+        0,
+    );
+    let mut hit = false;
+    for _ in 0..50 {
+        hit |= r.step(&w, &[], 1.0, 1.0, 0.1).unwrap().collided;
+    }
+    assert!(hit);
+    let front = r.pose.x + 0.5 * r.params.length;
+    assert!(front <= 2.0 && front > 2.0 - 0.03, "front at {front}");
+    // The wheels kept turning: odometry believes it drove on (slip against the wall).
+    assert!(r.odom.x > 4.0);
+}
