@@ -6,13 +6,19 @@
 //! They also use no fused multiply-add and no runtime CPU dispatch, so results are bit-identical
 //! across machines, which faer does not promise for its SIMD paths.
 
-/// `out = m · x` for a symmetric `n × n` matrix `m` (row-major).
+/// `out = m · x` for a symmetric `n × n` matrix `m` (row-major), as a sum of scaled rows
+/// (row j = column j by symmetry): no horizontal reductions, so it vectorises along the rows
+/// even at small n. Fixed order: out_i = Σ_j m_ji x_j, j ascending.
 #[inline]
 pub(crate) fn sym_matvec(m: &[f64], x: &[f64], out: &mut [f64]) {
     let n = x.len();
     debug_assert_eq!(m.len(), n * n);
-    for (i, o) in out.iter_mut().enumerate().take(n) {
-        *o = dot(&m[i * n..(i + 1) * n], x);
+    let out = &mut out[..n];
+    out.iter_mut().for_each(|o| *o = 0.0);
+    for (row, &xj) in m.chunks_exact(n).zip(x) {
+        for (o, &a) in out.iter_mut().zip(row) {
+            *o += a * xj;
+        }
     }
 }
 
