@@ -55,6 +55,7 @@ pub(crate) struct UpdateEffect {
 
 thread_local! {
     static REFRESH_SCRATCH: RefCell<Vec<f64>> = const { RefCell::new(Vec::new()) };
+    static COND_SCRATCH: RefCell<Vec<f64>> = const { RefCell::new(Vec::new()) };
 }
 
 /// Coefficients (a, b) of `C' = a·C + b·e eᵀ` for a learning rate ω.
@@ -334,29 +335,61 @@ impl Component {
         a_vals: &[f64],
         want_cov: bool,
     ) -> Option<Conditional> {
+        COND_SCRATCH.with(|cell| {
+            let mut buf = cell.borrow_mut();
+            self.conditional_fast_in(a, b, o, a_vals, want_cov, &mut buf)
+        })
+    }
+
+    /// The fast conditional with all temporaries in `buf` (only the outputs are allocated).
+    fn conditional_fast_in(
+        &self,
+        a: &[usize],
+        b: &[usize],
+        o: &[usize],
+        a_vals: &[f64],
+        want_cov: bool,
+        buf: &mut Vec<f64>,
+    ) -> Option<Conditional> {
         let d = self.dim();
         let (na, nb, no) = (a.len(), b.len(), o.len());
-        let m: Vec<usize> = a.iter().chain(b).copied().collect();
         let nm = na + nb;
-        // P = precision of the marginal over M = A ∪ B (Schur complement of Λ_OO).
-        let mut p = vec![0.0; nm * nm];
-        linalg::gather(&self.mat, d, &m, &m, &mut p);
+        let need = nm * nm + no * no + no + na + nb * nb + 3 * nb;
+        if buf.len() < need {
+            buf.resize(need, 0.0);
+        }
+        let (p, rest) = buf.split_at_mut(nm * nm);
+        let (loo, rest) = rest.split_at_mut(no * no);
+        let (col, rest) = rest.split_at_mut(no);
+        let (e_a, rest) = rest.split_at_mut(na);
+        let (pbb, rest) = rest.split_at_mut(nb * nb);
+        let (t, rest) = rest.split_at_mut(nb);
+        let (y, rest) = rest.split_at_mut(nb);
+        let scratch = &mut rest[..nb];
+        // P = precision of the marginal over M = A ∪ B (A first), the Schur complement of Λ_OO.
+        let m_at = |k: usize| if k < na { a[k] } else { b[k - na] };
+        for r in 0..nm {
+            let mr = m_at(r);
+            for c in 0..nm {
+                p[r * nm + c] = self.mat[mr * d + m_at(c)];
+            }
+        }
         let mut log_det_mm = self.log_det;
         if no > 0 {
-            let mut loo = vec![0.0; no * no];
-            linalg::gather(&self.mat, d, o, o, &mut loo);
-            if !linalg::cholesky_in_place(&mut loo, no) {
+            linalg::gather(&self.mat, d, o, o, loo);
+            if !linalg::cholesky_in_place(loo, no) {
                 return None;
             }
-            log_det_mm += linalg::chol_logdet(&loo, no);
-            let mut col = vec![0.0; no];
+            log_det_mm += linalg::chol_logdet(loo, no);
             // P −= Λ_MO Λ_OO⁻¹ Λ_OM, one column of Λ_OM at a time.
-            for (cj, &mj) in m.iter().enumerate() {
+            for cj in 0..nm {
+                let mj = m_at(cj);
                 for (r, &oi) in o.iter().enumerate() {
                     col[r] = self.mat[oi * d + mj];
                 }
-                linalg::chol_solve(&loo, no, &mut col);
-                for (ri, &mi) in m.iter().enumerate() {
+                linalg::chol_solve(loo, no, col);
+                for ri in 0..nm {
+                    let mi = m_at(ri);
                     let mut s = 0.0;
                     for (r, &oi) in o.iter().enumerate() {
                         s += self.mat[mi * d + oi] * col[r];
@@ -365,39 +398,36 @@ impl Component {
                 }
             }
         }
-        let e_a: Vec<f64> = a
-            .iter()
-            .zip(a_vals)
-            .map(|(&i, v)| v - self.mean[i])
-            .collect();
+        for ((e, &i), v) in e_a.iter_mut().zip(a).zip(a_vals) {
+            *e = v - self.mean[i];
+        }
         // Blocks of P: A is 0..na, B is na..nm.
-        let mut pbb = vec![0.0; nb * nb];
         for r in 0..nb {
             for c in 0..nb {
                 pbb[r * nb + c] = p[(na + r) * nm + na + c];
             }
+            t[r] = linalg::dot(&p[(na + r) * nm..(na + r) * nm + na], e_a);
         }
-        let mut t = vec![0.0; nb];
-        for (r, tr) in t.iter_mut().enumerate() {
-            let row = &p[(na + r) * nm..(na + r) * nm + na];
-            *tr = linalg::dot(row, &e_a);
-        }
+        y.copy_from_slice(t);
         let mut log_det_pbb = 0.0;
-        let mut y = t.clone();
         if nb > 0 {
-            if !linalg::cholesky_in_place(&mut pbb, nb) {
+            if !linalg::cholesky_in_place(pbb, nb) {
                 return None;
             }
-            log_det_pbb = linalg::chol_logdet(&pbb, nb);
-            linalg::chol_solve(&pbb, nb, &mut y);
+            log_det_pbb = linalg::chol_logdet(pbb, nb);
+            linalg::chol_solve(pbb, nb, y);
         }
-        let mean: Vec<f64> = b.iter().zip(&y).map(|(&i, yi)| self.mean[i] - yi).collect();
+        let mean: Vec<f64> = b
+            .iter()
+            .zip(y.iter())
+            .map(|(&i, yi)| self.mean[i] - yi)
+            .collect();
         let log_marginal = if na > 0 {
             let mut q_a = 0.0;
             for r in 0..na {
-                q_a += e_a[r] * linalg::dot(&p[r * nm..r * nm + na], &e_a);
+                q_a += e_a[r] * linalg::dot(&p[r * nm..r * nm + na], e_a);
             }
-            q_a -= linalg::dot(&t, &y);
+            q_a -= linalg::dot(t, y);
             let log_det_aa = log_det_mm + log_det_pbb;
             -0.5 * (na as f64 * LN_2PI + log_det_aa + q_a)
         } else {
@@ -405,7 +435,7 @@ impl Component {
         };
         let cov = if want_cov && nb > 0 {
             let mut out = vec![0.0; nb * nb];
-            linalg::chol_inverse(&pbb, nb, &mut out);
+            linalg::chol_inverse_with(pbb, nb, &mut out, scratch);
             out
         } else {
             Vec::new()

@@ -117,10 +117,16 @@ pub(crate) fn chol_solve(l: &[f64], n: usize, b: &mut [f64]) {
 /// `out = (L Lᵀ)⁻¹`, symmetric, from the Cholesky factor.
 pub(crate) fn chol_inverse(l: &[f64], n: usize, out: &mut [f64]) {
     let mut col = vec![0.0; n];
+    chol_inverse_with(l, n, out, &mut col);
+}
+
+/// [`chol_inverse`] with a caller-supplied column buffer of length `n`.
+pub(crate) fn chol_inverse_with(l: &[f64], n: usize, out: &mut [f64], col: &mut [f64]) {
+    let col = &mut col[..n];
     for j in 0..n {
         col.iter_mut().for_each(|c| *c = 0.0);
         col[j] = 1.0;
-        chol_solve(l, n, &mut col);
+        chol_solve(l, n, col);
         for i in 0..n {
             out[i * n + j] = col[i];
         }

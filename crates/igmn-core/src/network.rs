@@ -723,6 +723,22 @@ impl Igmn {
         self.mixture_recall(&a, &b, &o, values, true)
     }
 
+    /// Recall without the covariance: only ẑ_B (cheaper when the spread is not needed, e.g.
+    /// for value estimates in reinforcement learning).
+    pub fn recall_mean<R: RegionRef, T: RegionRef>(
+        &self,
+        given: &[R],
+        values: &[f64],
+        target: &[T],
+    ) -> Result<Vec<f64>> {
+        let (a, b, o) = self.partition(given, target, true)?;
+        check_vector(values, a.len())?;
+        if self.comps.is_empty() {
+            return Err(IgmnError::EmptyModel);
+        }
+        Ok(self.mixture_recall(&a, &b, &o, values, false)?.mean)
+    }
+
     /// Resolves region lists into index sets (given A, target B, the rest O).
     fn partition<R: RegionRef, T: RegionRef>(
         &self,

@@ -196,6 +196,7 @@ fn marginal_posterior_includes_the_prior() {
     );
     let est = net.recall(&["a"], &[0.5], &["b"]).unwrap();
     assert!((est.mean[0] - 0.25).abs() < 1e-12);
+    assert_eq!(net.recall_mean(&["a"], &[0.5], &["b"]).unwrap(), est.mean);
     // Mixture covariance: Σ p (σ² + (μ − m)²).
     let want = 0.75 * (0.01 + 0.0625) + 0.25 * (0.05 + 0.5625);
     assert!((est.cov[0] - want).abs() < 1e-12);
