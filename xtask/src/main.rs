@@ -8,6 +8,7 @@
 //! `cargo … --release`, so results are optimised even though xtask is a debug build.
 
 mod commands;
+mod experiments;
 
 use clap::{Parser, Subcommand};
 

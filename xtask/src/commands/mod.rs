@@ -32,15 +32,3 @@ pub fn run_checked(mut cmd: Command, what: &str) -> Result<(), String> {
         Err(format!("{what} failed ({status})"))
     }
 }
-
-/// Runs a command and returns its standard output (standard error passes through).
-pub fn run_capture(mut cmd: Command, what: &str) -> Result<String, String> {
-    cmd.stderr(std::process::Stdio::inherit());
-    let out = cmd
-        .output()
-        .map_err(|e| format!("{what}: could not start: {e}"))?;
-    if !out.status.success() {
-        return Err(format!("{what} failed ({})", out.status));
-    }
-    String::from_utf8(out.stdout).map_err(|e| format!("{what}: output is not UTF-8: {e}"))
-}

@@ -1,0 +1,239 @@
+//! core-sine: igmn-core learns y = sin x from one pass of 2,000 samples and recalls y from x,
+//! with the paper's defaults, for two orders of the same samples (a sweep along x, as a data
+//! flow, and a shuffled order).
+
+use std::path::Path;
+use std::time::Instant;
+
+use igmn_core::{Igmn, IgmnConfig, Region};
+use plotters::prelude::*;
+
+use super::plot::{ellipse, init_fonts};
+
+/// Order in which the samples are presented.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Order {
+    /// x increasing: a data flow.
+    Sweep,
+    /// A fixed permutation (i ↦ 7919·i mod n).
+    Shuffled,
+}
+
+/// Settings (defaults: the paper's δ and ε_max).
+#[derive(Debug, Clone)]
+pub struct Settings {
+    /// Samples learned.
+    pub samples: usize,
+    /// δ.
+    pub delta: f64,
+    /// ε_max.
+    pub eps_max: f64,
+    /// Points of the evaluation grid.
+    pub grid: usize,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings {
+            samples: 2000,
+            delta: 0.01,
+            eps_max: 0.1,
+            grid: 400,
+        }
+    }
+}
+
+/// What one run produced.
+#[derive(Debug, Clone)]
+pub struct Run {
+    /// Sample order.
+    pub order: Order,
+    /// (x, y) learned.
+    pub samples: Vec<(f64, f64)>,
+    /// (x, recalled y, its standard deviation).
+    pub recall: Vec<(f64, f64, f64)>,
+    /// Component means and covariances.
+    pub components: Vec<([f64; 2], [f64; 4])>,
+    /// Root-mean-square error of the recall against sin x.
+    pub rmse: f64,
+    /// Components created over the run.
+    pub created: u64,
+    /// Components removed over the run.
+    pub removed: u64,
+    /// Wall time per learned sample (µs).
+    pub us_per_sample: f64,
+}
+
+/// Runs both orders.
+pub fn run(s: &Settings) -> Result<Vec<Run>, String> {
+    [Order::Sweep, Order::Shuffled]
+        .into_iter()
+        .map(|order| run_one(s, order).map_err(|e| e.to_string()))
+        .collect()
+}
+
+fn run_one(s: &Settings, order: Order) -> Result<Run, igmn_core::IgmnError> {
+    let pi = std::f64::consts::PI;
+    let cfg = IgmnConfig::new(vec![
+        Region::uniform("x", 1, -pi, pi),
+        Region::uniform("y", 1, -1.0, 1.0),
+    ])
+    .delta(s.delta)
+    .novelty(igmn_core::Novelty::ErrorDriven { eps_max: s.eps_max });
+    let mut net = Igmn::new(cfg)?;
+    let n = s.samples;
+    let samples: Vec<(f64, f64)> = (0..n)
+        .map(|i| {
+            let k = match order {
+                Order::Sweep => i,
+                Order::Shuffled => (i * 7919) % n,
+            };
+            let x = -pi + 2.0 * pi * k as f64 / n as f64;
+            (x, x.sin())
+        })
+        .collect();
+    let t = Instant::now();
+    for &(x, y) in &samples {
+        net.learn(&[x, y])?;
+    }
+    let us_per_sample = t.elapsed().as_secs_f64() * 1e6 / n as f64;
+    let mut recall = Vec::with_capacity(s.grid);
+    let mut sq = 0.0;
+    for i in 0..s.grid {
+        let x = -pi + 2.0 * pi * (i as f64 + 0.5) / s.grid as f64;
+        let e = net.recall(&["x"], &[x], &["y"])?;
+        sq += (e.mean[0] - x.sin()).powi(2);
+        recall.push((x, e.mean[0], e.std_dev()[0]));
+    }
+    let components = net
+        .components()
+        .map(|c| {
+            let m = c.mean();
+            let cv = c.covariance();
+            ([m[0], m[1]], [cv[0], cv[1], cv[2], cv[3]])
+        })
+        .collect();
+    Ok(Run {
+        order,
+        samples,
+        recall,
+        components,
+        rmse: (sq / s.grid as f64).sqrt(),
+        created: net.stats().created,
+        removed: net.stats().removed,
+        us_per_sample,
+    })
+}
+
+/// Draws both runs side by side: samples, sin x, recall ± 2σ, component ellipses (2σ).
+pub fn figure(runs: &[Run], path: &Path) -> Result<(), String> {
+    init_fonts()?;
+    let root = BitMapBackend::new(path, (1400, 560)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    let panels = root.split_evenly((1, runs.len()));
+    let pi = std::f64::consts::PI;
+    for (area, r) in panels.iter().zip(runs) {
+        let title = format!(
+            "{:?} order: {} components, recall RMSE {:.3}",
+            r.order,
+            r.components.len(),
+            r.rmse
+        );
+        let mut chart = ChartBuilder::on(area)
+            .caption(title, ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(44)
+            .build_cartesian_2d(-pi..pi, -1.6..1.6)
+            .map_err(|e| e.to_string())?;
+        chart
+            .configure_mesh()
+            .x_desc("x")
+            .y_desc("y")
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(|e| e.to_string())?;
+        chart
+            .draw_series(
+                r.samples
+                    .iter()
+                    .step_by(4)
+                    .map(|&(x, y)| Circle::new((x, y), 1, RGBColor(170, 170, 170).filled())),
+            )
+            .map_err(|e| e.to_string())?;
+        for (i, (m, c)) in r.components.iter().enumerate() {
+            let s = chart
+                .draw_series(LineSeries::new(ellipse(*m, *c, 2.0), RED.stroke_width(1)))
+                .map_err(|e| e.to_string())?;
+            if i == 0 {
+                s.label("component (2σ ellipse)")
+                    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], RED));
+            }
+        }
+        chart
+            .draw_series(LineSeries::new(
+                (0..=200).map(|i| {
+                    let x = -pi + 2.0 * pi * i as f64 / 200.0;
+                    (x, x.sin())
+                }),
+                BLACK.stroke_width(1),
+            ))
+            .map_err(|e| e.to_string())?
+            .label("sin x")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLACK));
+        let band = RGBColor(120, 160, 230);
+        for sign in [-2.0, 2.0] {
+            chart
+                .draw_series(LineSeries::new(
+                    r.recall.iter().map(|&(x, m, s)| (x, m + sign * s)),
+                    band.stroke_width(1),
+                ))
+                .map_err(|e| e.to_string())?;
+        }
+        chart
+            .draw_series(LineSeries::new(
+                r.recall.iter().map(|&(x, m, _)| (x, m)),
+                BLUE.stroke_width(2),
+            ))
+            .map_err(|e| e.to_string())?
+            .label("recalled y (± 2σ)")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLUE));
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 14))
+            .position(SeriesLabelPosition::UpperLeft)
+            .draw()
+            .map_err(|e| e.to_string())?;
+    }
+    root.present().map_err(|e| e.to_string())
+}
+
+/// Report section for the runs.
+pub fn report(runs: &[Run], figure: &str) -> String {
+    let mut s = String::from(
+        "One pass over 2,000 samples of y = sin x, δ = 0.01, ε_max = 0.1 (the paper's values), \
+         error-driven novelty with the posterior-mean reconstruction; recall of y from x on a \
+         grid of 400 points.\n\n| order | components | created | removed | recall RMSE | µs / sample |\n\
+         |---|---:|---:|---:|---:|---:|\n",
+    );
+    for r in runs {
+        s.push_str(&format!(
+            "| {:?} | {} | {} | {} | {:.4} | {:.2} |\n",
+            r.order,
+            r.components.len(),
+            r.created,
+            r.removed,
+            r.rmse,
+            r.us_per_sample
+        ));
+    }
+    s.push_str(&format!(
+        "\n![core-sine]({figure})\n\nIn the shuffled order a new component rarely sees a second \
+         nearby sample within v_min = 2D = 4 updates, so the removal rule (sp < sp_min = D + 1) \
+         prunes most of them and the fit stays coarse; IGMN is built for data flows such as the \
+         sweep.\n"
+    ));
+    s
+}
