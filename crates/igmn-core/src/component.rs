@@ -19,7 +19,7 @@ pub(crate) const NEGLIGIBLE: f64 = 8.673_617_379_884_035e-19; // 2⁻⁶⁰
 pub(crate) const LN_2PI: f64 = 1.837_877_066_409_345_5;
 
 /// A component: mean, matrix (Λ in the fast engine, C in the naive one), log|C|, sp and age.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub(crate) struct Component {
     /// Stable identity, assigned at creation and never reused.
     pub id: u64,
@@ -38,6 +38,36 @@ pub(crate) struct Component {
     /// Silenced after a loss of positive definiteness ([`crate::PdLoss::Silence`]).
     #[serde(default)]
     pub silenced: bool,
+    /// A rank-one update of Λ not yet written (fast engine, scalar kernel): the true precision
+    /// is (mat − s·u uᵀ)·scale. It is folded into the next scoring pass, so each learned vector
+    /// reads and writes Λ once instead of reading it twice and writing it once.
+    #[serde(skip)]
+    pub pending: Option<Pending>,
+    /// The vector u of the pending update (kept allocated between updates).
+    #[serde(skip)]
+    pub pending_u: Vec<f64>,
+}
+
+/// A deferred rank-one update `Λ ← (Λ − s·u uᵀ)·scale`, u in `Component::pending_u`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Pending {
+    pub s: f64,
+    pub scale: f64,
+}
+
+impl PartialEq for Component {
+    /// Equal state: the same parameters and the same true precision, whether or not part of it
+    /// is still pending.
+    fn eq(&self, o: &Self) -> bool {
+        self.id == o.id
+            && self.mean == o.mean
+            && self.log_det == o.log_det
+            && self.sp == o.sp
+            && self.age == o.age
+            && self.since_refresh == o.since_refresh
+            && self.silenced == o.silenced
+            && *self.true_mat() == *o.true_mat()
+    }
 }
 
 /// What one component update did.
@@ -90,6 +120,27 @@ impl Component {
             age: 1,
             since_refresh: 0,
             silenced: false,
+            pending: None,
+            pending_u: Vec::new(),
+        }
+    }
+
+    /// The matrix with any pending update applied (borrowed when nothing is pending).
+    pub fn true_mat(&self) -> std::borrow::Cow<'_, [f64]> {
+        match &self.pending {
+            None => std::borrow::Cow::Borrowed(&self.mat),
+            Some(p) => {
+                let mut m = self.mat.clone();
+                linalg::rank_one_scaled(&mut m, &self.pending_u, p.s, p.scale);
+                std::borrow::Cow::Owned(m)
+            }
+        }
+    }
+
+    /// Writes any pending update into the matrix.
+    pub fn materialize(&mut self) {
+        if let Some(p) = self.pending.take() {
+            linalg::rank_one_scaled(&mut self.mat, &self.pending_u, p.s, p.scale);
         }
     }
 
@@ -99,16 +150,59 @@ impl Component {
         self.mean.len()
     }
 
-    /// Fast engine: fills `e = z − μ` and `u = Λe`, returns d² = eᵀΛe.
+    /// Fast engine, for queries: fills `e = z − μ` and `u = Λe`, returns d² = eᵀΛe. A pending
+    /// update is applied on the fly with the same arithmetic as [`Component::score_fast_mut`].
     #[inline]
     pub fn score_fast(&self, z: &[f64], e: &mut [f64], u: &mut [f64], kernel: Kernel) -> f64 {
         for ((ei, zi), mi) in e.iter_mut().zip(z).zip(&self.mean) {
             *ei = zi - mi;
         }
-        match kernel {
-            Kernel::Scalar => linalg::sym_matvec(&self.mat, e, u),
-            Kernel::Faer => linalg::faer_kernels::sym_matvec(&self.mat, e, u),
+        match (&self.pending, kernel) {
+            (Some(p), _) => {
+                let n = e.len();
+                u[..n].iter_mut().for_each(|x| *x = 0.0);
+                let mut row = vec![0.0; n];
+                for (i, (r, &ej)) in self.mat.chunks_exact(n).zip(e.iter()).enumerate() {
+                    let sui = p.s * self.pending_u[i];
+                    for ((t, &x), &uj) in row.iter_mut().zip(r).zip(&self.pending_u) {
+                        *t = (x - sui * uj) * p.scale;
+                    }
+                    for (o, &a) in u[..n].iter_mut().zip(&row) {
+                        *o += a * ej;
+                    }
+                }
+            }
+            (None, Kernel::Scalar) => linalg::sym_matvec(&self.mat, e, u),
+            (None, Kernel::Faer) => linalg::faer_kernels::sym_matvec(&self.mat, e, u),
         }
+        linalg::dot(e, u)
+    }
+
+    /// Fast engine, while learning: like [`Component::score_fast`], but writes a pending update
+    /// into Λ in the same pass over it (one read and one write of Λ per learned vector).
+    #[inline]
+    pub fn score_fast_mut(
+        &mut self,
+        z: &[f64],
+        e: &mut [f64],
+        u: &mut [f64],
+        kernel: Kernel,
+    ) -> f64 {
+        let Some(p) = self.pending.take() else {
+            return self.score_fast(z, e, u, kernel);
+        };
+        for ((ei, zi), mi) in e.iter_mut().zip(z).zip(&self.mean) {
+            *ei = zi - mi;
+        }
+        let n = e.len();
+        linalg::rank_one_scaled_matvec(
+            &mut self.mat,
+            &self.pending_u,
+            p.s,
+            p.scale,
+            e,
+            &mut u[..n],
+        );
         linalg::dot(e, u)
     }
 
@@ -199,8 +293,17 @@ impl Component {
         let s = c / den;
         let scale = 1.0 / a;
         match kernel {
-            Kernel::Scalar => linalg::rank_one_scaled(&mut self.mat, u, s, scale),
-            Kernel::Faer => linalg::faer_kernels::rank_one_scaled(&mut self.mat, u, s, scale),
+            Kernel::Scalar => {
+                // Deferred into the next scoring pass (see `pending`).
+                self.materialize();
+                self.pending_u.clear();
+                self.pending_u.extend_from_slice(u);
+                self.pending = Some(Pending { s, scale });
+            }
+            Kernel::Faer => {
+                self.materialize();
+                linalg::faer_kernels::rank_one_scaled(&mut self.mat, u, s, scale)
+            }
         }
         // One logarithm instead of two: a ≥ ½ (ω ≤ ½), so aᴰ cannot underflow for any D a
         // covariance matrix fits in memory for.
@@ -208,8 +311,14 @@ impl Component {
         self.since_refresh += 1;
         effect.changed = true;
         // Cheap drift check: a PD matrix has a positive diagonal and a finite log-determinant.
-        let suspicious = !self.log_det.is_finite()
-            || (0..d).any(|i| self.mat[i * d + i].is_nan() || self.mat[i * d + i] <= 0.0);
+        let diag = |i: usize| match &self.pending {
+            None => self.mat[i * d + i],
+            Some(p) => {
+                (self.mat[i * d + i] - p.s * self.pending_u[i] * self.pending_u[i]) * p.scale
+            }
+        };
+        let suspicious =
+            !self.log_det.is_finite() || (0..d).any(|i| diag(i).is_nan() || diag(i) <= 0.0);
         if suspicious || self.since_refresh >= refresh_every {
             let (drift, repaired) = self.refresh();
             effect.refreshed = Some(drift);
@@ -221,6 +330,7 @@ impl Component {
     /// Re-derives log|C| from a Cholesky factorisation of Λ; regularises Λ if that fails.
     /// Returns (|change of log|C||, whether Λ had to be repaired).
     pub fn refresh(&mut self) -> (f64, bool) {
+        self.materialize();
         let d = self.dim();
         self.since_refresh = 0;
         REFRESH_SCRATCH.with(|cell| {
@@ -284,7 +394,7 @@ impl Component {
     pub fn covariance(&self, engine: Engine) -> Vec<f64> {
         match engine {
             Engine::Naive => self.mat.clone(),
-            Engine::Fast => linalg::spd_inverse(&self.mat, self.dim())
+            Engine::Fast => linalg::spd_inverse(&self.true_mat(), self.dim())
                 .unwrap_or_else(|| vec![f64::NAN; self.mat.len()]),
         }
     }
@@ -292,7 +402,7 @@ impl Component {
     /// The precision Λ_j (computed from C in the naive engine).
     pub fn precision(&self, engine: Engine) -> Vec<f64> {
         match engine {
-            Engine::Fast => self.mat.clone(),
+            Engine::Fast => self.true_mat().into_owned(),
             Engine::Naive => linalg::spd_inverse(&self.mat, self.dim())
                 .unwrap_or_else(|| vec![f64::NAN; self.mat.len()]),
         }
@@ -352,6 +462,7 @@ impl Component {
         buf: &mut Vec<f64>,
     ) -> Option<Conditional> {
         let d = self.dim();
+        let lam = self.true_mat();
         let (na, nb, no) = (a.len(), b.len(), o.len());
         let nm = na + nb;
         let need = nm * nm + no * no + no + na + nb * nb + 3 * nb;
@@ -371,12 +482,12 @@ impl Component {
         for r in 0..nm {
             let mr = m_at(r);
             for c in 0..nm {
-                p[r * nm + c] = self.mat[mr * d + m_at(c)];
+                p[r * nm + c] = lam[mr * d + m_at(c)];
             }
         }
         let mut log_det_mm = self.log_det;
         if no > 0 {
-            linalg::gather(&self.mat, d, o, o, loo);
+            linalg::gather(&lam, d, o, o, loo);
             if !linalg::cholesky_in_place(loo, no) {
                 return None;
             }
@@ -385,14 +496,14 @@ impl Component {
             for cj in 0..nm {
                 let mj = m_at(cj);
                 for (r, &oi) in o.iter().enumerate() {
-                    col[r] = self.mat[oi * d + mj];
+                    col[r] = lam[oi * d + mj];
                 }
                 linalg::chol_solve(loo, no, col);
                 for ri in 0..nm {
                     let mi = m_at(ri);
                     let mut s = 0.0;
                     for (r, &oi) in o.iter().enumerate() {
-                        s += self.mat[mi * d + oi] * col[r];
+                        s += lam[mi * d + oi] * col[r];
                     }
                     p[ri * nm + cj] -= s;
                 }

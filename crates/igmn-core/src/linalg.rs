@@ -57,6 +57,30 @@ pub(crate) fn rank_one_scaled(m: &mut [f64], u: &[f64], s: f64, scale: f64) {
     }
 }
 
+/// Fused: `m ← (m − s · u uᵀ) · scale`, then `out = m · x`, in one pass over `m` (the same
+/// arithmetic, element for element, as [`rank_one_scaled`] followed by [`sym_matvec`]).
+#[inline]
+pub(crate) fn rank_one_scaled_matvec(
+    m: &mut [f64],
+    u: &[f64],
+    s: f64,
+    scale: f64,
+    x: &[f64],
+    out: &mut [f64],
+) {
+    let n = u.len();
+    debug_assert_eq!(m.len(), n * n);
+    let out = &mut out[..n];
+    out.iter_mut().for_each(|o| *o = 0.0);
+    for ((row, &ui), &xi) in m.chunks_exact_mut(n).zip(u).zip(x) {
+        let sui = s * ui;
+        for ((v, &uj), o) in row.iter_mut().zip(u).zip(out.iter_mut()) {
+            *v = (*v - sui * uj) * scale;
+            *o += *v * xi;
+        }
+    }
+}
+
 /// In-place lower Cholesky factorisation of a symmetric positive-definite matrix (row-major).
 /// Returns `false` (and leaves garbage) when the matrix is not numerically positive definite.
 /// The upper triangle is zeroed so the slice holds exactly `L`.
@@ -277,6 +301,22 @@ mod tests {
         faer_kernels::rank_one_scaled(&mut m2, &x, 0.3, 1.7);
         for (p, q) in m1.iter().zip(&m2) {
             assert!((p - q).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn fused_update_and_matvec_is_bit_identical_to_the_two_passes() {
+        for n in [1, 3, 8, 13] {
+            let a = spd(n);
+            let u: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).cos()).collect();
+            let x: Vec<f64> = (0..n).map(|i| (i as f64 * 1.3).sin()).collect();
+            let (mut m1, mut m2) = (a.clone(), a.clone());
+            let (mut y1, mut y2) = (vec![0.0; n], vec![0.0; n]);
+            rank_one_scaled(&mut m1, &u, 0.21, 1.3);
+            sym_matvec(&m1, &x, &mut y1);
+            rank_one_scaled_matvec(&mut m2, &u, 0.21, 1.3, &x, &mut y2);
+            assert_eq!(m1, m2);
+            assert_eq!(y1, y2);
         }
     }
 

@@ -423,7 +423,7 @@ impl Igmn {
         let par = self.parallel(k);
         let cfg = &self.cfg;
         let sc = &mut self.scratch;
-        let score_one = |c: &Component,
+        let score_one = |c: &mut Component,
                          e: &mut [f64],
                          u: &mut [f64],
                          q: &mut f64,
@@ -432,7 +432,7 @@ impl Igmn {
                          lm: &mut [f64]|
          -> bool {
             let (qq, log_det) = match engine {
-                Engine::Fast => (c.score_fast(z, e, u, kernel), c.log_det),
+                Engine::Fast => (c.score_fast_mut(z, e, u, kernel), c.log_det),
                 Engine::Naive => match c.score_naive(z, e, u) {
                     Some(v) => v,
                     None => return false,
@@ -480,7 +480,7 @@ impl Igmn {
         };
         let ok = if par {
             self.comps
-                .par_iter()
+                .par_iter_mut()
                 .zip(sc.e[..k * d].par_chunks_mut(d))
                 .zip(sc.u[..k * d].par_chunks_mut(d))
                 .zip(sc.q[..k].par_iter_mut())
@@ -491,7 +491,7 @@ impl Igmn {
                 .reduce(|| true, |a, b| a && b)
         } else {
             let mut ok = true;
-            for (j, c) in self.comps.iter().enumerate() {
+            for (j, c) in self.comps.iter_mut().enumerate() {
                 ok &= score_one(
                     c,
                     &mut sc.e[j * d..(j + 1) * d],
@@ -899,6 +899,8 @@ impl Igmn {
             age,
             since_refresh: 0,
             silenced: false,
+            pending: None,
+            pending_u: Vec::new(),
         });
         Ok(id)
     }

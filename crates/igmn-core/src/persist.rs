@@ -49,9 +49,13 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 impl Igmn {
     /// Serialises the whole network into bytes.
     pub fn to_bytes(&self) -> Result<Vec<u8>> {
+        // Pending rank-one updates are written into the saved matrices (the same arithmetic the
+        // next learning step would use), so the file holds each true precision.
+        let mut components = self.comps.clone();
+        components.iter_mut().for_each(|c| c.materialize());
         let file = ModelFile {
             config: self.cfg.raw().clone(),
-            components: self.comps.clone(),
+            components,
             next_id: self.next_id,
             stats: self.stats.clone(),
         };
