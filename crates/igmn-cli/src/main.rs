@@ -3,7 +3,8 @@
 use clap::{ArgGroup, CommandFactory, FromArgMatches, Parser, Subcommand, ValueEnum};
 use igmn_cli::run::{self, LearnArgs, Ranges};
 use igmn_core::{
-    AfterCreate, Engine, IgmnConfig, Kernel, Novelty, PdLoss, Reconstruction, UpdateForm,
+    AfterCreate, Engine, IgmnConfig, Kernel, Novelty, Parallelism, PdLoss, Reconstruction,
+    UpdateForm,
 };
 
 fn defaults() -> IgmnConfig {
@@ -83,6 +84,9 @@ enum Cmd {
         /// Kernels of the fast engine.
         #[arg(long, value_enum, default_value_t = KernelArg::from(defaults().kernel))]
         kernel: KernelArg,
+        /// Spread the per-component work over threads (results are identical either way).
+        #[arg(long, value_enum, default_value_t = ParArg::from(defaults().parallelism))]
+        parallelism: ParArg,
         /// Re-derive log-determinants from a Cholesky factorisation every N updates (fast engine).
         #[arg(long, default_value_t = defaults().refresh_every)]
         refresh_every: u32,
@@ -169,6 +173,7 @@ mirror!(UpdateArg, UpdateForm { Exact => Exact, Paper => Paper });
 mirror!(AfterArg, AfterCreate { Nothing => Nothing, UpdateAll => UpdateAll });
 mirror!(EngineArg, Engine { Fast => Fast, Naive => Naive });
 mirror!(KernelArg, Kernel { Scalar => Scalar, Faer => Faer });
+mirror!(ParArg, Parallelism { Auto => Auto, Sequential => Sequential, Parallel => Parallel });
 mirror!(PdArg, PdLoss { KeepPrevious => KeepPrevious, Silence => Silence });
 mirror!(ReconArg, Reconstruction { PosteriorMean => PosteriorMean, RecallOthers => RecallOthers });
 
@@ -187,6 +192,7 @@ const CONFIG_OPTIONS: &[&str] = &[
     "raw_densities",
     "engine",
     "kernel",
+    "parallelism",
     "refresh_every",
 ];
 
@@ -214,6 +220,7 @@ fn main() {
             raw_densities,
             engine,
             kernel,
+            parallelism,
             refresh_every,
             range_from_data,
             ranges,
@@ -241,6 +248,7 @@ fn main() {
                 .raw_densities(raw_densities)
                 .engine(engine.into())
                 .kernel(kernel.into())
+                .parallelism(parallelism.into())
                 .refresh_every(refresh_every);
             config.v_min = v_min;
             config.sp_min = sp_min;
