@@ -974,20 +974,8 @@ pub(crate) fn log_sum_exp(v: &[f64]) -> f64 {
 /// Normalised posterior from log joint values. If all are −∞ (nothing explains the input at all)
 /// the posterior is uniform.
 pub(crate) fn posterior_from_log(log_joint: &[f64], out: &mut [f64]) {
-    let m = log_joint.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    if m == f64::NEG_INFINITY {
-        let u = 1.0 / log_joint.len() as f64;
-        out.iter_mut().for_each(|p| *p = u);
-        return;
-    }
-    let mut s = 0.0;
-    for (p, l) in out.iter_mut().zip(log_joint) {
-        *p = (l - m).exp();
-        s += *p;
-    }
-    for p in out.iter_mut() {
-        *p /= s;
-    }
+    // Weights of 1 leave every product exact, so this is the log-sum-exp normalisation itself.
+    posterior_into(log_joint, std::iter::repeat(1.0), out, false);
 }
 
 /// Posterior from log densities and priors ∝ sp: p_j ∝ sp_j · exp(log p(z|j) − max), which
