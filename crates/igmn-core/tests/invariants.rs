@@ -96,6 +96,26 @@ proptest! {
         }
     }
 
+    /// The paper form too: both engines take the same decisions (creations, skipped updates that
+    /// would lose positive definiteness) and end with the same components.
+    #[test]
+    fn fast_matches_naive_in_the_paper_form(seed in any::<u64>(), d in 1usize..=10, n in 20usize..200,
+                                            k in 1usize..5, delta in 0.05f64..0.3) {
+        let s = random_stream(seed, d, n, k, false);
+        let base = IgmnConfig::new(s.regions.clone()).delta(delta)
+            .novelty(Novelty::ChiSquare { beta: 0.1 })
+            .update_form(UpdateForm::Paper)
+            .after_create(AfterCreate::UpdateAll);
+        let fast = learn_all(base.clone().engine(Engine::Fast), &s.rows);
+        let naive = learn_all(base.engine(Engine::Naive), &s.rows);
+        prop_assert_eq!(fast.len(), naive.len());
+        prop_assert_eq!(fast.stats().pd_violations, naive.stats().pd_violations);
+        for (a, b) in fast.components().zip(naive.components()) {
+            prop_assert!(close(a.mean(), b.mean(), 1e-8));
+            prop_assert!(close(&a.covariance(), &b.covariance(), 1e-8));
+        }
+    }
+
     /// Sequential and parallel learning are bit-identical.
     #[test]
     fn parallel_is_bit_identical(seed in any::<u64>(), d in 1usize..=12, n in 20usize..200, k in 1usize..5, sel in any::<u8>()) {

@@ -288,3 +288,24 @@ fn reference_component_counts() {
         assert_eq!(net.len(), want, "{name}");
     }
 }
+
+/// On the blobs10d stream the paper form does lose positive definiteness (a few times), and the
+/// fast and naive engines detect the same losses and end with the same model.
+#[test]
+fn paper_form_losses_are_detected_alike_by_both_engines() {
+    let (rows, lo, hi) = load_bench_stream("blobs10d");
+    let base = IgmnConfig::new(vec![Region::new("z", lo, hi)])
+        .delta(0.1)
+        .novelty(Novelty::ChiSquare { beta: 0.1 })
+        .update_form(UpdateForm::Paper)
+        .after_create(igmn_core::AfterCreate::UpdateAll);
+    let fast = learn_all(base.clone().engine(Engine::Fast), &rows);
+    let naive = learn_all(base.engine(Engine::Naive), &rows);
+    assert!(fast.stats().pd_violations > 0);
+    assert_eq!(fast.stats().pd_violations, naive.stats().pd_violations);
+    assert_eq!(fast.len(), naive.len());
+    for (a, b) in fast.components().zip(naive.components()) {
+        assert!(close(a.mean(), b.mean(), 1e-8));
+        assert!(close(&a.covariance(), &b.covariance(), 1e-8));
+    }
+}
