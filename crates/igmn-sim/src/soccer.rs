@@ -88,6 +88,11 @@ pub fn bounce(vel: Vec2, n: Vec2, e: f64) -> Vec2 {
 }
 
 /// The task: robot, ball, sonars, reward of the paper's equation 7.
+///
+/// The robot (9 kg) is kinematic: it is driven by its wheel speeds and pushes the ball (450 g)
+/// as an infinitely heavy body would; the ball bounces off it with a low restitution, so a robot
+/// driving into the ball keeps it ahead ("leads" it). Everything is 2-D: the goal's height and
+/// the ball's spin are not modelled.
 #[derive(Debug, Clone)]
 pub struct Soccer {
     /// Parameters.

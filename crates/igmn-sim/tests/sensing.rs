@@ -150,3 +150,20 @@ fn traces_round_trip_through_csv_and_malformed_ones_are_errors() {
             .is_err()
     );
 }
+
+#[test]
+fn shipped_world_files_equal_the_builders() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../datasets/worlds");
+    for (file, w) in [
+        ("six_corridors.json", World::six_corridors()),
+        ("two_rooms.json", World::two_rooms()),
+        ("mapping_loop.json", World::mapping_loop()),
+        ("soccer_field.json", World::soccer_field()),
+    ] {
+        let loaded = World::load(format!("{dir}/{file}")).unwrap();
+        assert_eq!(
+            loaded, w,
+            "{file} is stale: run `cargo run -p igmn-sim --example export_worlds`"
+        );
+    }
+}
