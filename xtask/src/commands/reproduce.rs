@@ -26,11 +26,25 @@ fn core_sine(dir: &Path, _quick: bool) -> Result<String, String> {
     Ok(experiments::core_sine::report(&runs, file))
 }
 
-const EXPERIMENTS: &[Experiment] = &[Experiment {
-    name: "core-sine",
-    about: "igmn-core: learn y = sin x in one pass of 2,000 samples, recall y from x",
-    run: core_sine,
-}];
+fn sim_worlds(dir: &Path, _quick: bool) -> Result<String, String> {
+    let laps = experiments::sim_worlds::run()?;
+    let file = "sim-worlds.png";
+    experiments::sim_worlds::figure(&laps, &dir.join(file))?;
+    Ok(experiments::sim_worlds::report(&laps, file))
+}
+
+const EXPERIMENTS: &[Experiment] = &[
+    Experiment {
+        name: "core-sine",
+        about: "igmn-core: learn y = sin x in one pass of 2,000 samples, recall y from x",
+        run: core_sine,
+    },
+    Experiment {
+        name: "sim-worlds",
+        about: "igmn-sim: the four worlds, with one lap of the robot in each",
+        run: sim_worlds,
+    },
+];
 
 /// Runs the named experiments (all when `names` is empty; `list` lists them).
 pub fn run(names: &[String], quick: bool) -> Result<(), String> {

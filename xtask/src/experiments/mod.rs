@@ -3,3 +3,4 @@
 
 pub mod core_sine;
 pub mod plot;
+pub mod sim_worlds;

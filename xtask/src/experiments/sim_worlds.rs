@@ -1,0 +1,267 @@
+//! sim-worlds: the four simulator worlds with one lap of the robot in each — the sonar wall
+//! follower in worlds (a) and (b), the waypoint follower in the mapping loop (true and
+//! odometry trajectories), and the robot pushing the ball on the soccer field.
+
+use std::path::Path;
+
+use igmn_sim::{
+    Environment, LapTracker, Noise, Robot, RobotParams, Soccer, SoccerParams, SonarArray,
+    WallFollower, WaypointFollower, World,
+};
+use plotters::prelude::*;
+
+use super::plot::init_fonts;
+
+/// One world and what happened in it.
+pub struct Lap {
+    /// The world.
+    pub world: World,
+    /// True trajectory.
+    pub path: Vec<(f64, f64)>,
+    /// Dead-reckoning trajectory.
+    pub odom: Vec<(f64, f64)>,
+    /// Ball trajectory (soccer only).
+    pub ball: Vec<(f64, f64)>,
+    /// One-line summary.
+    pub summary: String,
+}
+
+/// Runs the four laps (seeded).
+pub fn run() -> Result<Vec<Lap>, String> {
+    let e = |e: igmn_sim::SimError| e.to_string();
+    let mut out = Vec::new();
+    for world in [World::six_corridors(), World::two_rooms()] {
+        let sonar = SonarArray::pioneer();
+        let mut robot = Robot::new(RobotParams::pioneer(), world.start, 1);
+        let mut noise = Noise::new(2);
+        let control = WallFollower::new();
+        let mut lap = LapTracker::new(&world, 1.5);
+        let (mut path, mut odom, mut collisions, mut steps) = (Vec::new(), Vec::new(), 0, 0);
+        while steps < 6000 && !lap.done() {
+            let s = sonar.scan(&world, &robot.pose, &[], Some(&mut noise));
+            let (l, r) = control.command(&s);
+            collisions += robot.step(&world, &[], l, r, 0.1).map_err(e)?.collided as usize;
+            lap.update(robot.pose.pos());
+            path.push((robot.pose.x, robot.pose.y));
+            odom.push((robot.odom.x, robot.odom.y));
+            steps += 1;
+        }
+        let summary = format!(
+            "{}: wall follower, lap {} in {:.0} s, {collisions} collisions, final odometry error {:.2} m",
+            world.name,
+            if lap.done() {
+                "complete"
+            } else {
+                "NOT complete"
+            },
+            steps as f64 * 0.1,
+            robot.pose.pos().dist(robot.odom.pos())
+        );
+        out.push(Lap {
+            world,
+            path,
+            odom,
+            ball: Vec::new(),
+            summary,
+        });
+    }
+    let world = World::mapping_loop();
+    let mut robot = Robot::new(RobotParams::pioneer(), world.start, 3);
+    let mut control = WaypointFollower::new(world.route.clone(), 0.5);
+    let mut lap = LapTracker::new(&world, 1.0);
+    let (mut path, mut odom, mut steps) = (Vec::new(), Vec::new(), 0);
+    while steps < 6000 && !lap.done() {
+        // The follower steers on the true pose (a perfect localiser); odometry drifts apart.
+        let (l, r) = control.command(&robot.pose);
+        robot.step(&world, &[], l, r, 0.1).map_err(e)?;
+        lap.update(robot.pose.pos());
+        path.push((robot.pose.x, robot.pose.y));
+        odom.push((robot.odom.x, robot.odom.y));
+        steps += 1;
+    }
+    let summary = format!(
+        "{}: waypoint follower, lap {} in {:.0} s, odometry drifted {:.2} m",
+        world.name,
+        if lap.done() {
+            "complete"
+        } else {
+            "NOT complete"
+        },
+        steps as f64 * 0.1,
+        robot.pose.pos().dist(robot.odom.pos())
+    );
+    out.push(Lap {
+        world,
+        path,
+        odom,
+        ball: Vec::new(),
+        summary,
+    });
+    // Soccer: a scripted two-phase player — get behind the ball (on the goal–ball line), then
+    // drive through it towards the goal; back to phase one when the ball leaves the cone ahead.
+    let mut game = Soccer::new(SoccerParams::default());
+    game.reset(7);
+    let (mut path, mut ball) = (Vec::new(), Vec::new());
+    let mut pushing = false;
+    loop {
+        let p = game.robot.pose;
+        let goal = game.goal_centre();
+        let dir = goal
+            .minus(game.ball.pos)
+            .scale(1.0 / game.ball.pos.dist(goal).max(1e-9));
+        let behind = game.ball.pos.minus(dir.scale(0.7));
+        let bearing = |q: igmn_sim::Vec2| {
+            let t = q.minus(p.pos());
+            igmn_sim::geometry::wrap_angle(t.y.atan2(t.x) - p.theta)
+        };
+        if pushing && bearing(game.ball.pos).abs() > 0.5 {
+            pushing = false;
+        }
+        if !pushing && p.pos().dist(behind) < 0.3 && bearing(goal).abs() < 0.35 {
+            pushing = true;
+        }
+        let target = if pushing {
+            goal
+        } else if p.pos().dist(behind) < 0.3 {
+            // At the spot: turn towards the goal on the spot.
+            p.pos().plus(dir)
+        } else {
+            behind
+        };
+        let err = bearing(target);
+        let w = (2.5 * err).clamp(-2.0, 2.0);
+        let v = if pushing { 0.7 } else { 0.6 } * (1.0 - (err.abs() / 1.2).min(1.0));
+        let h = 0.5 * 0.33 * w;
+        let s = game.step(&[v - h, v + h]).map_err(e)?;
+        path.push((p.x, p.y));
+        ball.push((game.ball.pos.x, game.ball.pos.y));
+        if s.done {
+            break;
+        }
+    }
+    let summary = format!(
+        "soccer field: scripted push, episode ended {:?} after {:.1} s (ball start {:.2} m from the robot)",
+        game.outcome,
+        game.time,
+        (ball[0].0 - path[0].0).hypot(ball[0].1 - path[0].1)
+    );
+    out.push(Lap {
+        world: game.world.clone(),
+        path,
+        odom: Vec::new(),
+        ball,
+        summary,
+    });
+    Ok(out)
+}
+
+/// Draws the four worlds in a 2 × 2 grid.
+pub fn figure(laps: &[Lap], path: &Path) -> Result<(), String> {
+    init_fonts()?;
+    let root = BitMapBackend::new(path, (1400, 1000)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    let panels = root.split_evenly((2, 2));
+    for (area, lap) in panels.iter().zip(laps) {
+        let w = &lap.world;
+        let pts = w.walls.iter().flat_map(|s| [s.a, s.b]);
+        let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+        for p in pts {
+            x0 = x0.min(p.x);
+            x1 = x1.max(p.x);
+            y0 = y0.min(p.y);
+            y1 = y1.max(p.y);
+        }
+        let pad = 0.5;
+        let mut chart = ChartBuilder::on(area)
+            .caption(&w.name, ("sans-serif", 20))
+            .margin(10)
+            .x_label_area_size(28)
+            .y_label_area_size(36)
+            .build_cartesian_2d(x0 - pad..x1 + pad, y0 - pad..y1 + pad)
+            .map_err(|e| e.to_string())?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .label_style(("sans-serif", 12))
+            .draw()
+            .map_err(|e| e.to_string())?;
+        for s in &w.walls {
+            chart
+                .draw_series(LineSeries::new(
+                    [(s.a.x, s.a.y), (s.b.x, s.b.y)],
+                    BLACK.stroke_width(2),
+                ))
+                .map_err(|e| e.to_string())?;
+        }
+        for c in &w.circles {
+            chart
+                .draw_series(std::iter::once(Circle::new(
+                    (c.c.x, c.c.y),
+                    3,
+                    BLACK.filled(),
+                )))
+                .map_err(|e| e.to_string())?;
+        }
+        if !lap.odom.is_empty() {
+            chart
+                .draw_series(LineSeries::new(
+                    lap.odom.iter().copied(),
+                    RGBColor(230, 140, 40).stroke_width(1),
+                ))
+                .map_err(|e| e.to_string())?
+                .label("odometry")
+                .legend(|(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], RGBColor(230, 140, 40))
+                });
+        }
+        chart
+            .draw_series(LineSeries::new(
+                lap.path.iter().copied(),
+                BLUE.stroke_width(2),
+            ))
+            .map_err(|e| e.to_string())?
+            .label("true path")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLUE));
+        if !lap.ball.is_empty() {
+            chart
+                .draw_series(LineSeries::new(
+                    lap.ball.iter().copied(),
+                    RED.stroke_width(2),
+                ))
+                .map_err(|e| e.to_string())?
+                .label("ball")
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], RED));
+        }
+        for r in &w.route {
+            chart
+                .draw_series(std::iter::once(Cross::new(
+                    (r.x, r.y),
+                    5,
+                    GREEN.stroke_width(2),
+                )))
+                .map_err(|e| e.to_string())?;
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 12))
+            .position(SeriesLabelPosition::UpperRight)
+            .draw()
+            .map_err(|e| e.to_string())?;
+    }
+    root.present().map_err(|e| e.to_string())
+}
+
+/// Report section.
+pub fn report(laps: &[Lap], figure: &str) -> String {
+    let mut s = String::from(
+        "The simulator's four worlds (built by `igmn_sim::World`), with the robot's run in each; \
+         green crosses are the route checkpoints that define one lap.\n\n",
+    );
+    for l in laps {
+        s.push_str(&format!("- {}\n", l.summary));
+    }
+    s.push_str(&format!("\n![sim-worlds]({figure})\n"));
+    s
+}
