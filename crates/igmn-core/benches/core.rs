@@ -202,7 +202,7 @@ fn main() {
         .and_then(|i| args.get(i + 1).cloned());
     let data_dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../datasets/bench");
     let budget = if quick { 0.05 } else { 0.3 };
-    let dims: &[usize] = &[2, 4, 8, 16, 32, 64, 128];
+    let dims: &[usize] = &[2, 4, 8, 16, 32, 64, 128, 256];
     let ks: &[usize] = &[1, 10, 100];
     let variants = [Variant::Naive, Variant::FastScalar, Variant::FastFaer];
     let mut rng = Rng(2011);
@@ -283,25 +283,32 @@ fn main() {
             );
         }
     }
+    let _ = writeln!(md, "\n### Fitted exponent of learning cost vs D\n");
     let _ = writeln!(
         md,
-        "\n### Fitted exponent of learning cost vs D (K = 100)\n"
+        "Least-squares slope of log(time) on log(D). At K = 100 and D ≥ 128 the precisions \
+         (8·K·D² bytes) leave the caches and memory bandwidth bends the curve upwards.\n"
     );
-    let _ = writeln!(md, "Least-squares slope of log(time) on log(D).\n");
-    let _ = writeln!(md, "| engine | D 2–128 | D 16–128 |\n|---|---:|---:|");
+    let _ = writeln!(
+        md,
+        "| engine | K | D 16–256 | D 64–256 |\n|---|---:|---:|---:|"
+    );
     for v in variants {
-        let all: Vec<(f64, f64)> = dims
-            .iter()
-            .map(|&d| (d as f64, learn[&(100, d, v as u8)]))
-            .collect();
-        let big: Vec<(f64, f64)> = all.iter().copied().filter(|p| p.0 >= 16.0).collect();
-        let _ = writeln!(
-            md,
-            "| {} | {:.2} | {:.2} |",
-            v.name(),
-            fit_exponent(&all),
-            fit_exponent(&big)
-        );
+        for &k in ks {
+            let pts: Vec<(f64, f64)> = dims
+                .iter()
+                .map(|&d| (d as f64, learn[&(k, d, v as u8)]))
+                .collect();
+            let big: Vec<(f64, f64)> = pts.iter().copied().filter(|p| p.0 >= 16.0).collect();
+            let large: Vec<(f64, f64)> = pts.iter().copied().filter(|p| p.0 >= 64.0).collect();
+            let _ = writeln!(
+                md,
+                "| {} | {k} | {:.2} | {:.2} |",
+                v.name(),
+                fit_exponent(&big),
+                fit_exponent(&large)
+            );
+        }
     }
     let _ = writeln!(
         md,
@@ -484,10 +491,10 @@ fn main() {
          ## Reading the numbers\n\n\
          - The fast engine's cost grows as D² (fitted exponent near 2). The naive engine is \
          O(D³) per component in principle, but its Cholesky factorisations go through faer's \
-         blocked SIMD code, which at D ≤ 128 is so fast that the O(D²) parts (forming and \
-         copying the updated covariance, the solves) still dominate its time; its fitted \
-         exponent over D = 16…128 is therefore also close to 2 here, and the fast/naive ratio \
-         grows only slowly with D.\n\
+         blocked SIMD code, whose flop rate itself grows with D (about 14 GFLOP/s at D = 128 \
+         and 25 at D = 256 here), while at small D the O(D²) parts (forming and copying the \
+         updated covariance, the solves) still count; so its time grows only as about \
+         D^2–D^2.5 over this range, and the fast/naive ratio grows slowly with D.\n\
          - At small D a learning step is dominated by a few scalar operations per component \
          (one exponential for the posterior, one logarithm for the log-determinant) rather than \
          by the D² arithmetic, hence the low GFLOP/s at D = 2…8.\n\
