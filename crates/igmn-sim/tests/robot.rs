@@ -85,29 +85,14 @@ proptest! {
 #[test]
 fn the_wall_follower_completes_a_lap_of_worlds_a_and_b_without_collision() {
     for world in [World::six_corridors(), World::two_rooms()] {
-        let sonar = SonarArray::pioneer();
-        let mut robot = Robot::new(RobotParams::pioneer(), world.start, 1);
-        let mut noise = Noise::new(2);
-        let control = WallFollower::new();
-        let mut lap = LapTracker::new(&world, 1.5);
-        let mut steps = 0;
-        while steps < 6000 && !lap.done() {
-            let s = sonar.scan(&world, &robot.pose, &[], Some(&mut noise));
-            let (l, r) = control.command(&s);
-            let info = robot.step(&world, &[], l, r, 0.1).unwrap();
-            assert!(
-                !info.collided,
-                "{}: collision at {:?}",
-                world.name, robot.pose
-            );
-            lap.update(robot.pose.pos());
-            steps += 1;
-        }
+        let lap = record_lap(&world, &LapSettings::wall_follower()).unwrap();
+        assert!(lap.complete, "{}: lap not completed", world.name);
+        assert_eq!(lap.collisions, 0, "{}", world.name);
         assert!(
-            lap.done(),
-            "{}: only {} checkpoints",
-            world.name,
-            lap.reached()
+            lap.trace
+                .rows
+                .iter()
+                .all(|r| r.sonar.len() == 8 && r.laser.is_empty())
         );
     }
 }
@@ -115,25 +100,12 @@ fn the_wall_follower_completes_a_lap_of_worlds_a_and_b_without_collision() {
 #[test]
 fn the_waypoint_follower_drives_the_mapping_loop() {
     let world = World::mapping_loop();
-    let mut robot = Robot::new(
-        RobotParams::pioneer().without_odometry_noise(),
-        world.start,
-        0,
-    );
-    let mut control = WaypointFollower::new(world.route.clone(), 0.5);
-    let mut lap = LapTracker::new(&world, 1.0);
-    let mut steps = 0;
-    while steps < 5000 && !lap.done() {
-        let (l, r) = control.command(&robot.pose);
-        assert!(
-            !robot.step(&world, &[], l, r, 0.1).unwrap().collided,
-            "at {:?}",
-            robot.pose
-        );
-        lap.update(robot.pose.pos());
-        steps += 1;
-    }
-    assert!(lap.done(), "reached {}", lap.reached());
+    let lap = record_lap(&world, &LapSettings::waypoints()).unwrap();
+    assert!(lap.complete && lap.collisions == 0);
+    assert!(lap.trace.rows.iter().all(|r| r.laser.len() == 181));
+    // The recorded odometry drifts from the true pose, as the mapping experiment needs.
+    let last = lap.trace.rows.last().unwrap();
+    assert!(last.pose.pos().dist(last.odom.pos()) > 0.01);
 }
 
 #[test]

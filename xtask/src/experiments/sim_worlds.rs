@@ -4,10 +4,7 @@
 
 use std::path::Path;
 
-use igmn_sim::{
-    Environment, LapTracker, Noise, Robot, RobotParams, Soccer, SoccerParams, SonarArray,
-    WallFollower, WaypointFollower, World,
-};
+use igmn_sim::{Environment, LapSettings, Soccer, SoccerParams, World, record_lap};
 use plotters::prelude::*;
 
 use super::plot::init_fonts;
@@ -30,33 +27,49 @@ pub struct Lap {
 pub fn run() -> Result<Vec<Lap>, String> {
     let e = |e: igmn_sim::SimError| e.to_string();
     let mut out = Vec::new();
-    for world in [World::six_corridors(), World::two_rooms()] {
-        let sonar = SonarArray::pioneer();
-        let mut robot = Robot::new(RobotParams::pioneer(), world.start, 1);
-        let mut noise = Noise::new(2);
-        let control = WallFollower::new();
-        let mut lap = LapTracker::new(&world, 1.5);
-        let (mut path, mut odom, mut collisions, mut steps) = (Vec::new(), Vec::new(), 0, 0);
-        while steps < 6000 && !lap.done() {
-            let s = sonar.scan(&world, &robot.pose, &[], Some(&mut noise));
-            let (l, r) = control.command(&s);
-            collisions += robot.step(&world, &[], l, r, 0.1).map_err(e)?.collided as usize;
-            lap.update(robot.pose.pos());
-            path.push((robot.pose.x, robot.pose.y));
-            odom.push((robot.odom.x, robot.odom.y));
-            steps += 1;
-        }
+    for (world, settings, what) in [
+        (
+            World::six_corridors(),
+            LapSettings::wall_follower(),
+            "wall follower",
+        ),
+        (
+            World::two_rooms(),
+            LapSettings::wall_follower(),
+            "wall follower",
+        ),
+        (
+            World::mapping_loop(),
+            LapSettings::waypoints(),
+            "waypoint follower",
+        ),
+    ] {
+        let lap = record_lap(&world, &settings).map_err(e)?;
+        let last = lap.trace.rows.last().ok_or("empty lap")?;
         let summary = format!(
-            "{}: wall follower, lap {} in {:.0} s, {collisions} collisions, final odometry error {:.2} m",
+            "{}: {what}, lap {} in {:.0} s, {} collisions, final odometry error {:.2} m",
             world.name,
-            if lap.done() {
+            if lap.complete {
                 "complete"
             } else {
                 "NOT complete"
             },
-            steps as f64 * 0.1,
-            robot.pose.pos().dist(robot.odom.pos())
+            last.t,
+            lap.collisions,
+            last.pose.pos().dist(last.odom.pos())
         );
+        let path = lap
+            .trace
+            .rows
+            .iter()
+            .map(|r| (r.pose.x, r.pose.y))
+            .collect();
+        let odom = lap
+            .trace
+            .rows
+            .iter()
+            .map(|r| (r.odom.x, r.odom.y))
+            .collect();
         out.push(Lap {
             world,
             path,
@@ -65,38 +78,6 @@ pub fn run() -> Result<Vec<Lap>, String> {
             summary,
         });
     }
-    let world = World::mapping_loop();
-    let mut robot = Robot::new(RobotParams::pioneer(), world.start, 3);
-    let mut control = WaypointFollower::new(world.route.clone(), 0.5);
-    let mut lap = LapTracker::new(&world, 1.0);
-    let (mut path, mut odom, mut steps) = (Vec::new(), Vec::new(), 0);
-    while steps < 6000 && !lap.done() {
-        // The follower steers on the true pose (a perfect localiser); odometry drifts apart.
-        let (l, r) = control.command(&robot.pose);
-        robot.step(&world, &[], l, r, 0.1).map_err(e)?;
-        lap.update(robot.pose.pos());
-        path.push((robot.pose.x, robot.pose.y));
-        odom.push((robot.odom.x, robot.odom.y));
-        steps += 1;
-    }
-    let summary = format!(
-        "{}: waypoint follower, lap {} in {:.0} s, odometry drifted {:.2} m",
-        world.name,
-        if lap.done() {
-            "complete"
-        } else {
-            "NOT complete"
-        },
-        steps as f64 * 0.1,
-        robot.pose.pos().dist(robot.odom.pos())
-    );
-    out.push(Lap {
-        world,
-        path,
-        odom,
-        ball: Vec::new(),
-        summary,
-    });
     // Soccer: a scripted two-phase player — get behind the ball (on the goal–ball line), then
     // drive through it towards the goal; back to phase one when the ball leaves the cone ahead.
     let mut game = Soccer::new(SoccerParams::default());
