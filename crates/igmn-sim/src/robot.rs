@@ -161,7 +161,11 @@ impl Robot {
         let (vl, vr) = (left.clamp(-m, m), right.clamp(-m, m));
         self.wheels = (vl, vr);
         let v = 0.5 * (vl + vr);
-        let w = (vr - vl) / self.params.wheel_base;
+        let w = finite(
+            "turn rate (wheel speeds / wheel base)",
+            (vr - vl) / self.params.wheel_base,
+        )?;
+        finite("wheel speed limit", v)?;
         let (d, dth) = (v * dt, w * dt);
         let n = ((d.abs() / SUB_STEP_DIST)
             .max(dth.abs() / SUB_STEP_TURN)

@@ -267,14 +267,17 @@ impl Environment for Soccer {
     fn reset(&mut self, seed: u64) -> Vec<f64> {
         let mut n = Noise::new(seed);
         let start = self.world.start;
-        let ball = loop {
-            let d = n.range(1.0, 4.0);
-            let a = n.range(-40f64.to_radians(), 40f64.to_radians());
-            let p = start.pos().plus(Vec2::from_angle(start.theta + a).scale(d));
-            if p.y.abs() < 0.5 * self.params.field_width - 0.5 {
-                break p;
-            }
-        };
+        // Rejection sampling, bounded: on a field too narrow for the sampling box the ball goes
+        // 2 m straight ahead.
+        let ahead = start.pos().plus(Vec2::from_angle(start.theta).scale(2.0));
+        let ball = (0..1000)
+            .map(|_| {
+                let d = n.range(1.0, 4.0);
+                let a = n.range(-40f64.to_radians(), 40f64.to_radians());
+                start.pos().plus(Vec2::from_angle(start.theta + a).scale(d))
+            })
+            .find(|p| p.y.abs() < 0.5 * self.params.field_width - 0.5)
+            .unwrap_or(ahead);
         self.reset_with_ball(ball, seed)
     }
     /// Action (left, right wheel speed). Observation: the eight sonar readings.

@@ -195,3 +195,24 @@ fn soccer_times_out_after_t_max() {
     assert_eq!(n, 20);
     assert_eq!(g.outcome, Outcome::Timeout);
 }
+
+#[test]
+fn bad_parameters_are_errors_not_hangs_or_nans() {
+    // A field too narrow for the ball's sampling box: reset still returns.
+    let params = SoccerParams {
+        field_width: 0.8,
+        ..SoccerParams::default()
+    };
+    let mut g = Soccer::new(params);
+    assert_eq!(g.reset(1).len(), 8);
+    // A robot without a wheel base cannot turn: an error, not a NaN pose.
+    let mut p = RobotParams::pioneer();
+    p.wheel_base = 0.0;
+    let w = World::new("open", Pose::new(0.0, 0.0, 0.0));
+    let mut r = Robot::new(p, Pose::new(0.0, 0.0, 0.0), 0);
+    assert!(matches!(
+        r.step(&w, &[], 0.1, 0.3, 0.1),
+        Err(SimError::NonFinite { .. })
+    ));
+    assert_eq!(r.pose, Pose::new(0.0, 0.0, 0.0));
+}
