@@ -159,13 +159,12 @@ impl Robot {
         finite("time step", dt)?;
         let m = self.params.max_wheel_speed;
         let (vl, vr) = (left.clamp(-m, m), right.clamp(-m, m));
-        self.wheels = (vl, vr);
-        let v = 0.5 * (vl + vr);
+        let v = finite("wheel speed limit", 0.5 * (vl + vr))?;
         let w = finite(
             "turn rate (wheel speeds / wheel base)",
             (vr - vl) / self.params.wheel_base,
         )?;
-        finite("wheel speed limit", v)?;
+        self.wheels = (vl, vr);
         let (d, dth) = (v * dt, w * dt);
         let n = ((d.abs() / SUB_STEP_DIST)
             .max(dth.abs() / SUB_STEP_TURN)

@@ -215,4 +215,5 @@ fn bad_parameters_are_errors_not_hangs_or_nans() {
         Err(SimError::NonFinite { .. })
     ));
     assert_eq!(r.pose, Pose::new(0.0, 0.0, 0.0));
+    assert_eq!(r.wheels, (0.0, 0.0), "a failed step changes nothing");
 }
