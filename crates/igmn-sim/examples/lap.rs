@@ -12,19 +12,7 @@ fn main() -> Result<(), igmn_sim::SimError> {
         (World::mapping_loop(), LapSettings::waypoints()),
     ] {
         let lap = record_lap(&world, &settings)?;
-        let last = lap.trace.rows.last().expect("at least one step");
-        println!(
-            "{}: lap {} after {:.0} s, {} collisions, odometry error {:.2} m",
-            world.name,
-            if lap.complete {
-                "complete"
-            } else {
-                "NOT complete"
-            },
-            last.t,
-            lap.collisions,
-            last.pose.pos().dist(last.odom.pos())
-        );
+        println!("{}: {}", world.name, lap.summary());
     }
     Ok(())
 }

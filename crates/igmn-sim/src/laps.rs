@@ -78,6 +78,26 @@ pub struct LapRecord {
     pub collisions: usize,
 }
 
+impl LapRecord {
+    /// One line: completed or not, duration, collisions, final odometry error.
+    pub fn summary(&self) -> String {
+        let (t, err) = self
+            .trace
+            .rows
+            .last()
+            .map_or((0.0, 0.0), |r| (r.t, r.pose.pos().dist(r.odom.pos())));
+        format!(
+            "lap {} in {t:.0} s, {} collisions, final odometry error {err:.2} m",
+            if self.complete {
+                "complete"
+            } else {
+                "NOT complete"
+            },
+            self.collisions
+        )
+    }
+}
+
 /// Drives one lap of `world` and records it. The sonar reading of each row is the one the
 /// controller acted on; wheel speeds are those it then applied.
 pub fn record_lap(world: &World, s: &LapSettings) -> Result<LapRecord> {

@@ -45,19 +45,7 @@ pub fn run() -> Result<Vec<Lap>, String> {
         ),
     ] {
         let lap = record_lap(&world, &settings).map_err(e)?;
-        let last = lap.trace.rows.last().ok_or("empty lap")?;
-        let summary = format!(
-            "{}: {what}, lap {} in {:.0} s, {} collisions, final odometry error {:.2} m",
-            world.name,
-            if lap.complete {
-                "complete"
-            } else {
-                "NOT complete"
-            },
-            last.t,
-            lap.collisions,
-            last.pose.pos().dist(last.odom.pos())
-        );
+        let summary = format!("{}: {what}, {}", world.name, lap.summary());
         let path = lap
             .trace
             .rows
