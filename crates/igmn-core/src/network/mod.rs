@@ -1,0 +1,232 @@
+//! The network: its state, construction, inspection and component editing.
+//!
+//! One file per concern: `learn` holds the learning step (score, novelty, create, update,
+//! remove), `query` the read-only queries (posterior, likelihood, recall), `view` the types that
+//! queries and learning return, `edit` the operations on components.
+
+mod edit;
+mod learn;
+mod query;
+mod view;
+
+pub use view::{ComponentView, Estimate, Learned, Stats};
+
+use crate::component::Component;
+use crate::config::{CheckedConfig, Engine, IgmnConfig, Parallelism};
+use crate::error::{IgmnError, Result};
+use learn::Scratch;
+
+/// A region reference: its index, or its name.
+pub trait RegionRef {
+    /// The region's index in `config`, or a typed error.
+    fn resolve(&self, config: &CheckedConfig) -> Result<usize>;
+}
+
+impl RegionRef for usize {
+    fn resolve(&self, config: &CheckedConfig) -> Result<usize> {
+        if *self < config.regions().len() {
+            Ok(*self)
+        } else {
+            Err(IgmnError::RegionIndex {
+                index: *self,
+                count: config.regions().len(),
+            })
+        }
+    }
+}
+
+impl RegionRef for &str {
+    fn resolve(&self, config: &CheckedConfig) -> Result<usize> {
+        config
+            .regions()
+            .iter()
+            .position(|r| r.name == *self)
+            .ok_or_else(|| IgmnError::UnknownRegion((*self).to_string()))
+    }
+}
+
+impl RegionRef for String {
+    fn resolve(&self, config: &CheckedConfig) -> Result<usize> {
+        self.as_str().resolve(config)
+    }
+}
+
+/// An Incremental Gaussian Mixture Network.
+///
+/// Learning and recall interleave freely; the model is usable after one vector.
+#[derive(Debug, Clone)]
+pub struct Igmn {
+    pub(crate) cfg: CheckedConfig,
+    pub(crate) comps: Vec<Component>,
+    pub(crate) next_id: u64,
+    pub(crate) stats: Stats,
+    scratch: Scratch,
+}
+
+impl PartialEq for Igmn {
+    fn eq(&self, other: &Self) -> bool {
+        self.cfg == other.cfg
+            && self.comps == other.comps
+            && self.next_id == other.next_id
+            && self.stats == other.stats
+    }
+}
+
+impl Igmn {
+    /// An empty network, after validating `config`.
+    pub fn new(config: IgmnConfig) -> Result<Self> {
+        Ok(Self::from_checked(config.check()?))
+    }
+
+    /// An empty network from an already checked configuration.
+    pub fn from_checked(cfg: CheckedConfig) -> Self {
+        Igmn {
+            cfg,
+            comps: Vec::new(),
+            next_id: 0,
+            stats: Stats::default(),
+            scratch: Scratch::default(),
+        }
+    }
+
+    pub(crate) fn from_parts(
+        cfg: CheckedConfig,
+        comps: Vec<Component>,
+        next_id: u64,
+        stats: Stats,
+    ) -> Self {
+        Igmn {
+            cfg,
+            comps,
+            next_id,
+            stats,
+            scratch: Scratch::default(),
+        }
+    }
+
+    /// The validated configuration.
+    pub fn config(&self) -> &CheckedConfig {
+        &self.cfg
+    }
+    /// Total dimension D.
+    pub fn dim(&self) -> usize {
+        self.cfg.dim()
+    }
+    /// Number of components K.
+    pub fn len(&self) -> usize {
+        self.comps.len()
+    }
+    /// `true` before the first vector is learned.
+    pub fn is_empty(&self) -> bool {
+        self.comps.is_empty()
+    }
+    /// Life-time counters.
+    pub fn stats(&self) -> &Stats {
+        &self.stats
+    }
+    /// Index of the region called `name`.
+    pub fn region_index(&self, name: &str) -> Result<usize> {
+        name.resolve(&self.cfg)
+    }
+
+    pub(crate) fn engine(&self) -> Engine {
+        self.cfg.raw().engine
+    }
+
+    pub(crate) fn parallel(&self, k: usize) -> bool {
+        let d = self.dim();
+        match self.cfg.raw().parallelism {
+            Parallelism::Auto => k * d * d >= crate::config::PARALLEL_MIN_WORK,
+            Parallelism::Sequential => false,
+            Parallelism::Parallel => true,
+        }
+    }
+
+    pub(crate) fn total_sp(&self) -> f64 {
+        self.comps.iter().map(|c| c.sp).sum()
+    }
+
+    /// Views of all components, in their current order.
+    pub fn components(&self) -> impl ExactSizeIterator<Item = ComponentView<'_>> + '_ {
+        let total_sp = self.total_sp();
+        let engine = self.engine();
+        self.comps.iter().map(move |comp| ComponentView {
+            comp,
+            engine,
+            total_sp,
+        })
+    }
+
+    /// View of the component with id `id`.
+    pub fn component(&self, id: u64) -> Result<ComponentView<'_>> {
+        let total_sp = self.total_sp();
+        self.comps
+            .iter()
+            .find(|c| c.id == id)
+            .map(|comp| ComponentView {
+                comp,
+                engine: self.engine(),
+                total_sp,
+            })
+            .ok_or(IgmnError::UnknownComponent(id))
+    }
+}
+
+/// log Σ exp(v) (−∞ for an empty or all −∞ input).
+pub(crate) fn log_sum_exp(v: &[f64]) -> f64 {
+    let m = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    if m == f64::NEG_INFINITY {
+        return m;
+    }
+    m + v.iter().map(|x| (x - m).exp()).sum::<f64>().ln()
+}
+
+/// Normalised posterior from log joint values. If all are −∞ (nothing explains the input at all)
+/// the posterior is uniform.
+pub(crate) fn posterior_from_log(log_joint: &[f64], out: &mut [f64]) {
+    // Weights of 1 leave every product exact, so this is the log-sum-exp normalisation itself.
+    posterior_into(log_joint, std::iter::repeat(1.0), out, false);
+}
+
+/// Posterior from log densities and priors ∝ sp: p_j ∝ sp_j · exp(log p(z|j) − max), which
+/// needs one exponential per component and no logarithm.
+pub(crate) fn posterior_into(
+    log_dens: &[f64],
+    sp: impl Iterator<Item = f64>,
+    out: &mut [f64],
+    raw_densities: bool,
+) {
+    if raw_densities {
+        // As the public implementations: density in linear space (NaN → 0, ∞ → MAX), plus the
+        // smallest normal double so that the sum is never zero.
+        let mut s = 0.0;
+        for ((p, l), w) in out.iter_mut().zip(log_dens).zip(sp) {
+            let like = l.exp();
+            let like = if like.is_nan() {
+                0.0
+            } else {
+                like.min(f64::MAX)
+            };
+            *p = w * (like + f64::MIN_POSITIVE);
+            s += *p;
+        }
+        for p in out.iter_mut() {
+            *p /= s;
+        }
+        return;
+    }
+    let m = log_dens.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    if m == f64::NEG_INFINITY {
+        let u = 1.0 / out.len() as f64;
+        out.iter_mut().for_each(|p| *p = u);
+        return;
+    }
+    let mut s = 0.0;
+    for ((p, l), w) in out.iter_mut().zip(log_dens).zip(sp) {
+        *p = w * (l - m).exp();
+        s += *p;
+    }
+    for p in out.iter_mut() {
+        *p /= s;
+    }
+}

@@ -1,0 +1,108 @@
+//! What learning and queries return: counters, outcomes, estimates, component views.
+
+use serde::{Deserialize, Serialize};
+
+use crate::component::Component;
+use crate::config::Engine;
+
+/// Counters accumulated over the life of a network (persisted with it).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Stats {
+    /// Vectors learned.
+    pub learned: u64,
+    /// Components created by novelty.
+    pub created: u64,
+    /// Components removed as spurious.
+    pub removed: u64,
+    /// Covariance updates skipped because the paper form would have made C indefinite.
+    pub pd_violations: u64,
+    /// Cholesky re-derivations of log|C| (fast engine).
+    pub refreshes: u64,
+    /// Precisions that had to be regularised back into positive definiteness (fast engine).
+    pub repairs: u64,
+    /// Largest change a re-derivation made to a maintained log|C| (the drift of the rank-one
+    /// updates; infinite after a repair).
+    pub max_log_det_drift: f64,
+}
+
+/// What one call of [`Igmn::learn`] did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Learned {
+    /// Id of the component created for this vector, if it was novel.
+    pub created: Option<u64>,
+    /// Number of spurious components removed afterwards.
+    pub removed: usize,
+    /// Components whose covariance update was skipped to keep it positive definite (paper form).
+    pub pd_violations: usize,
+    /// The novelty statistic: ε (error-driven), or the smallest d² (likelihood, chi-square);
+    /// infinite for the first vector.
+    pub novelty: f64,
+}
+
+/// A recall result: estimate of the target regions, its covariance, and p(j | given).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Estimate {
+    /// ẑ_B, the target regions' values concatenated in the order asked for.
+    pub mean: Vec<f64>,
+    /// Ĉ_B, row-major `n × n` (n = `mean.len()`).
+    pub cov: Vec<f64>,
+    /// Posterior of each component given the known regions (component order).
+    pub posterior: Vec<f64>,
+}
+
+impl Estimate {
+    /// Standard deviation of each estimated value, √diag(Ĉ_B).
+    pub fn std_dev(&self) -> Vec<f64> {
+        let n = self.mean.len();
+        (0..n)
+            .map(|i| self.cov[i * n + i].max(0.0).sqrt())
+            .collect()
+    }
+}
+
+/// A read-only view of one component, for drawing, describing and merging.
+#[derive(Debug, Clone, Copy)]
+pub struct ComponentView<'a> {
+    pub(super) comp: &'a Component,
+    pub(super) engine: Engine,
+    pub(super) total_sp: f64,
+}
+
+impl ComponentView<'_> {
+    /// Stable id (assigned at creation, never reused).
+    pub fn id(&self) -> u64 {
+        self.comp.id
+    }
+    /// Mean μ_j.
+    pub fn mean(&self) -> &[f64] {
+        &self.comp.mean
+    }
+    /// Covariance C_j, row-major D × D (computed from Λ_j in the fast engine).
+    pub fn covariance(&self) -> Vec<f64> {
+        self.comp.covariance(self.engine)
+    }
+    /// Precision Λ_j = C_j⁻¹, row-major D × D.
+    pub fn precision(&self) -> Vec<f64> {
+        self.comp.precision(self.engine)
+    }
+    /// log|C_j|.
+    pub fn log_det(&self) -> f64 {
+        self.comp.log_det
+    }
+    /// Accumulated posterior sp_j.
+    pub fn sp(&self) -> f64 {
+        self.comp.sp
+    }
+    /// Age v_j.
+    pub fn age(&self) -> u64 {
+        self.comp.age
+    }
+    /// `true` if the component was silenced after a loss of positive definiteness.
+    pub fn is_silenced(&self) -> bool {
+        self.comp.silenced
+    }
+    /// Prior p(j) = sp_j / Σ sp.
+    pub fn prior(&self) -> f64 {
+        self.comp.sp / self.total_sp
+    }
+}
