@@ -81,8 +81,8 @@ enum Cmd {
         /// Numerical engine.
         #[arg(long, value_enum, default_value_t = EngineArg::from(defaults().engine))]
         engine: EngineArg,
-        /// Kernels of the fast engine.
-        #[arg(long, value_enum, default_value_t = KernelArg::from(defaults().kernel))]
+        /// Kernels of the fast engine (a benchmark comparison, hidden from --help).
+        #[arg(long, hide = true, value_enum, default_value_t = KernelArg::from(defaults().kernel))]
         kernel: KernelArg,
         /// Spread the per-component work over threads (results are identical either way).
         #[arg(long, value_enum, default_value_t = ParArg::from(defaults().parallelism))]

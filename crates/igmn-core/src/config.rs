@@ -94,7 +94,9 @@ pub enum Engine {
     Naive,
 }
 
-/// Kernels of the fast engine's per-sample loops.
+/// Kernels of the fast engine's per-sample loops. Kept for the benchmark's comparison of the
+/// hand-written loops with faer's calls; not part of the stable API.
+#[doc(hidden)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Kernel {
     /// Hand-written scalar loops (portable, bit-identical across machines). Default.
@@ -106,7 +108,7 @@ pub enum Kernel {
 /// Whether learning and queries spread the per-component work over rayon's pool.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Parallelism {
-    /// Parallel when K·D² ≥ [`PARALLEL_MIN_WORK`]. Default.
+    /// Parallel when K·D² ≥ 2¹⁸, where rayon starts to pay on two cores. Default.
     Auto,
     /// Always sequential.
     Sequential,
@@ -115,7 +117,20 @@ pub enum Parallelism {
 }
 
 /// K·D² from which [`Parallelism::Auto`] goes parallel (see `docs/bench/core.md`).
-pub const PARALLEL_MIN_WORK: usize = 1 << 18;
+pub(crate) const PARALLEL_MIN_WORK: usize = 1 << 18;
+
+/// Which density the learning posterior p(j | z) is computed from (docs/algorithm.md §1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum PosteriorForm {
+    /// The joint Gaussian of each component over all regions (the authors' later work and the
+    /// public code). Default.
+    Joint,
+    /// The paper's eq. 3: the product of the region marginals, p(z_1|j)·…·p(z_S|j)·p(j), each
+    /// region's Gaussian taken from the diagonal block of C_j; the cross-region correlations
+    /// are kept (and used by updates and recall) but do not enter the posterior. Costs one
+    /// O(D³) inversion per component and vector. With one region it equals `Joint`.
+    RegionProduct,
+}
 
 /// What happens to the existing components right after a creation.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -163,6 +178,10 @@ pub struct IgmnConfig {
     pub novelty: Novelty,
     /// Estimate ẑ used by the error-driven criterion.
     pub reconstruction: Reconstruction,
+    /// Density behind the learning posterior (and the most likely component, the likelihood
+    /// and χ² novelty distances, and [`crate::Igmn::posterior`]).
+    #[serde(default = "default_posterior")]
+    pub posterior: PosteriorForm,
     /// Minimum age v_min before a component may be removed; `None` means 2·D.
     pub v_min: Option<f64>,
     /// Minimum accumulated posterior sp_min a component older than v_min must have; `None`
@@ -197,6 +216,7 @@ impl IgmnConfig {
             delta: 0.01,
             novelty: Novelty::ErrorDriven { eps_max: 0.1 },
             reconstruction: Reconstruction::PosteriorMean,
+            posterior: PosteriorForm::Joint,
             v_min: None,
             sp_min: None,
             update_form: UpdateForm::Exact,
@@ -223,6 +243,11 @@ impl IgmnConfig {
     /// Sets the estimate used by the error-driven criterion.
     pub fn reconstruction(mut self, r: Reconstruction) -> Self {
         self.reconstruction = r;
+        self
+    }
+    /// Sets the density behind the learning posterior.
+    pub fn posterior(mut self, p: PosteriorForm) -> Self {
+        self.posterior = p;
         self
     }
     /// Sets v_min.
@@ -366,7 +391,7 @@ impl IgmnConfig {
                         reason: "β must lie in (0, 1)",
                     });
                 }
-                chi2_quantile(1.0 - beta, dim as f64)
+                chi2_quantile(1.0 - beta, dim as f64)?
             }
         };
         let v_min = self.v_min.unwrap_or(2.0 * dim as f64);
@@ -393,6 +418,10 @@ impl IgmnConfig {
             log_det_ini,
         })
     }
+}
+
+fn default_posterior() -> PosteriorForm {
+    PosteriorForm::Joint
 }
 
 fn positive(name: &'static str, v: f64, reason: &'static str) -> Result<()> {
@@ -446,8 +475,20 @@ impl CheckedConfig {
     pub fn regions(&self) -> &[Region] {
         &self.raw.regions
     }
-    /// Index range of region `k` inside a full vector.
-    pub fn span(&self, k: usize) -> std::ops::Range<usize> {
+    /// Index range of region `k` inside a full vector, or [`IgmnError::RegionIndex`].
+    pub fn span(&self, k: usize) -> Result<std::ops::Range<usize>> {
+        if k < self.raw.regions.len() {
+            Ok(self.span_of(k))
+        } else {
+            Err(IgmnError::RegionIndex {
+                index: k,
+                count: self.raw.regions.len(),
+            })
+        }
+    }
+
+    /// [`CheckedConfig::span`] for an index known to be valid.
+    pub(crate) fn span_of(&self, k: usize) -> std::ops::Range<usize> {
         self.offsets[k]..self.offsets[k + 1]
     }
     /// σ_ini per dimension (eq. 2).

@@ -42,14 +42,15 @@ mod persist;
 mod special;
 
 pub use config::{
-    AfterCreate, CheckedConfig, Engine, IgmnConfig, Kernel, Novelty, PARALLEL_MIN_WORK,
-    Parallelism, PdLoss, Reconstruction, Region, UpdateForm,
+    AfterCreate, CheckedConfig, Engine, IgmnConfig, Kernel, Novelty, Parallelism, PdLoss,
+    PosteriorForm, Reconstruction, Region, UpdateForm,
 };
 pub use error::{IgmnError, Result};
 pub use network::{ComponentView, Estimate, Igmn, Learned, RegionRef, Stats};
-pub use persist::{FORMAT_VERSION, MAGIC};
+pub use persist::FORMAT_VERSION;
 
-/// The chi-square quantile χ²_k⁻¹(p), as used by [`Novelty::ChiSquare`] (exposed for tools).
-pub fn chi2_quantile(p: f64, k: f64) -> f64 {
+/// The chi-square quantile χ²_k⁻¹(p), as used by [`Novelty::ChiSquare`] (exposed for tools);
+/// [`IgmnError::InvalidParameter`] unless 0 < p < 1 and k > 0.
+pub fn chi2_quantile(p: f64, k: f64) -> Result<f64> {
     special::chi2_quantile(p, k)
 }

@@ -44,39 +44,43 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     ((s[0] + s[4]) + (s[1] + s[5])) + ((s[2] + s[6]) + (s[3] + s[7])) + tail
 }
 
-/// `m ← (m − s · u uᵀ) · scale`, keeping exact symmetry (u_i u_j = u_j u_i in floating point).
+/// `m ← (m − σ · v vᵀ) · scale` with σ = ±1. Exactly symmetric: element (i, j) is
+/// `(m_ij − (σv_i)·v_j)·scale`, and σv_i is an exact sign flip, so (σv_i)·v_j and (σv_j)·v_i are
+/// the same double. (A general `s·u uᵀ` is not: (s·u_i)·u_j ≠ (s·u_j)·u_i in floating point, which
+/// let precisions drift out of symmetry; callers pass v = √|s|·u.)
 #[inline]
-pub(crate) fn rank_one_scaled(m: &mut [f64], u: &[f64], s: f64, scale: f64) {
-    let n = u.len();
+pub(crate) fn rank_one_scaled(m: &mut [f64], v: &[f64], sigma: f64, scale: f64) {
+    let n = v.len();
     debug_assert_eq!(m.len(), n * n);
+    debug_assert!(sigma == 1.0 || sigma == -1.0);
     for (i, row) in m.chunks_exact_mut(n).enumerate() {
-        let sui = s * u[i];
-        for (x, &uj) in row.iter_mut().zip(u) {
-            *x = (*x - sui * uj) * scale;
+        let svi = sigma * v[i];
+        for (x, &vj) in row.iter_mut().zip(v) {
+            *x = (*x - svi * vj) * scale;
         }
     }
 }
 
-/// Fused: `m ← (m − s · u uᵀ) · scale`, then `out = m · x`, in one pass over `m` (the same
+/// Fused: `m ← (m − σ · v vᵀ) · scale`, then `out = m · x`, in one pass over `m` (the same
 /// arithmetic, element for element, as [`rank_one_scaled`] followed by [`sym_matvec`]).
 #[inline]
 pub(crate) fn rank_one_scaled_matvec(
     m: &mut [f64],
-    u: &[f64],
-    s: f64,
+    v: &[f64],
+    sigma: f64,
     scale: f64,
     x: &[f64],
     out: &mut [f64],
 ) {
-    let n = u.len();
+    let n = v.len();
     debug_assert_eq!(m.len(), n * n);
     let out = &mut out[..n];
     out.iter_mut().for_each(|o| *o = 0.0);
-    for ((row, &ui), &xi) in m.chunks_exact_mut(n).zip(u).zip(x) {
-        let sui = s * ui;
-        for ((v, &uj), o) in row.iter_mut().zip(u).zip(out.iter_mut()) {
-            *v = (*v - sui * uj) * scale;
-            *o += *v * xi;
+    for ((row, &vi), &xi) in m.chunks_exact_mut(n).zip(v).zip(x) {
+        let svi = sigma * vi;
+        for ((a, &vj), o) in row.iter_mut().zip(v).zip(out.iter_mut()) {
+            *a = (*a - svi * vj) * scale;
+            *o += *a * xi;
         }
     }
 }
@@ -187,15 +191,15 @@ pub(crate) fn spd_inverse(m: &[f64], n: usize) -> Option<Vec<f64>> {
     Some(out)
 }
 
-/// `true` when `m` is exactly symmetric, finite, and admits a Cholesky factorisation.
+/// `true` when `m` is exactly symmetric (bit for bit: every matrix this crate keeps is, by
+/// construction), finite, and admits a Cholesky factorisation.
 pub(crate) fn is_spd(m: &[f64], n: usize) -> bool {
     if m.len() != n * n || m.iter().any(|v| !v.is_finite()) {
         return false;
     }
     for i in 0..n {
         for j in i + 1..n {
-            let (a, b) = (m[i * n + j], m[j * n + i]);
-            if (a - b).abs() > 1e-9 * (a.abs().max(b.abs())).max(f64::MIN_POSITIVE) {
+            if m[i * n + j].to_bits() != m[j * n + i].to_bits() {
                 return false;
             }
         }
@@ -217,16 +221,22 @@ pub(crate) mod faer_kernels {
         faer::linalg::matmul::matmul(o, Accum::Replace, a, xv, 1.0, Par::Seq);
     }
 
-    /// `m ← (m − s · u uᵀ) · scale` through faer's rank-one (outer-product) accumulation.
-    pub(crate) fn rank_one_scaled(m: &mut [f64], u: &[f64], s: f64, scale: f64) {
-        let n = u.len();
-        let uv = MatRef::from_column_major_slice(u, n, 1);
-        let ut = MatRef::from_row_major_slice(u, 1, n);
+    /// `m ← (m − σ · v vᵀ) · scale` through faer's rank-one (outer-product) accumulation, then
+    /// the lower triangle copied onto the upper one (faer's SIMD order does not promise symmetry).
+    pub(crate) fn rank_one_scaled(m: &mut [f64], v: &[f64], sigma: f64, scale: f64) {
+        let n = v.len();
+        let uv = MatRef::from_column_major_slice(v, n, 1);
+        let ut = MatRef::from_row_major_slice(v, 1, n);
         let mut a = MatMut::from_column_major_slice_mut(m, n, n);
-        faer::linalg::matmul::matmul(a.as_mut(), Accum::Add, uv, ut, -s, Par::Seq);
+        faer::linalg::matmul::matmul(a.as_mut(), Accum::Add, uv, ut, -sigma, Par::Seq);
         for j in 0..n {
             for i in 0..n {
                 a[(i, j)] *= scale;
+            }
+        }
+        for j in 0..n {
+            for i in j + 1..n {
+                a[(j, i)] = a[(i, j)];
             }
         }
     }
@@ -297,8 +307,8 @@ mod tests {
             assert!((p - q).abs() < 1e-12);
         }
         let (mut m1, mut m2) = (a.clone(), a.clone());
-        rank_one_scaled(&mut m1, &x, 0.3, 1.7);
-        faer_kernels::rank_one_scaled(&mut m2, &x, 0.3, 1.7);
+        rank_one_scaled(&mut m1, &x, -1.0, 1.7);
+        faer_kernels::rank_one_scaled(&mut m2, &x, -1.0, 1.7);
         for (p, q) in m1.iter().zip(&m2) {
             assert!((p - q).abs() < 1e-12);
         }
@@ -312,11 +322,33 @@ mod tests {
             let x: Vec<f64> = (0..n).map(|i| (i as f64 * 1.3).sin()).collect();
             let (mut m1, mut m2) = (a.clone(), a.clone());
             let (mut y1, mut y2) = (vec![0.0; n], vec![0.0; n]);
-            rank_one_scaled(&mut m1, &u, 0.21, 1.3);
+            rank_one_scaled(&mut m1, &u, 1.0, 1.3);
             sym_matvec(&m1, &x, &mut y1);
-            rank_one_scaled_matvec(&mut m2, &u, 0.21, 1.3, &x, &mut y2);
+            rank_one_scaled_matvec(&mut m2, &u, 1.0, 1.3, &x, &mut y2);
             assert_eq!(m1, m2);
             assert_eq!(y1, y2);
+        }
+    }
+
+    #[test]
+    fn rank_one_steps_keep_exact_symmetry() {
+        for n in [2, 5, 24] {
+            let mut m = spd(n);
+            for t in 0..50 {
+                let v: Vec<f64> = (0..n)
+                    .map(|i| ((i * 31 + t * 7) as f64).sin() * 0.1)
+                    .collect();
+                let sigma = if t % 3 == 0 { -1.0 } else { 1.0 };
+                rank_one_scaled(&mut m, &v, sigma, 1.0 + 1e-3 * t as f64);
+                let mut f = m.clone();
+                faer_kernels::rank_one_scaled(&mut f, &v, sigma, 1.01);
+                for i in 0..n {
+                    for j in 0..n {
+                        assert_eq!(m[i * n + j].to_bits(), m[j * n + i].to_bits());
+                        assert_eq!(f[i * n + j].to_bits(), f[j * n + i].to_bits());
+                    }
+                }
+            }
         }
     }
 

@@ -19,7 +19,7 @@ use crate::linalg;
 use crate::network::{Igmn, Stats};
 
 /// First bytes of every model file.
-pub const MAGIC: [u8; 8] = *b"IGMN-RS\0";
+pub(crate) const MAGIC: [u8; 8] = *b"IGMN-RS\0";
 /// Current file format version.
 pub const FORMAT_VERSION: u32 = 1;
 /// Largest payload accepted (guards allocation on a corrupt length field).
@@ -159,8 +159,8 @@ fn validate(file: ModelFile) -> Result<Igmn> {
         if c.mean.iter().chain(&c.mat).any(|v| !v.is_finite()) || !c.log_det.is_finite() {
             return Err(bad("non-finite value"));
         }
-        if !(c.sp > 0.0 && c.sp.is_finite()) || c.age == 0 {
-            return Err(bad("sp must be positive, age at least 1"));
+        if !(c.sp >= 1.0 && c.sp.is_finite()) || c.age == 0 {
+            return Err(bad("sp must be at least 1, age at least 1"));
         }
         if c.since_refresh > file.config.refresh_every {
             return Err(bad("refresh counter beyond its period"));

@@ -1,5 +1,7 @@
 //! Special functions needed by the novelty criteria: the chi-square quantile.
 
+use crate::error::{IgmnError, Result};
+
 /// `ln Γ(x)` for `x > 0` (Lanczos approximation, g = 7, n = 9; relative error ≈ 1e-15).
 pub(crate) fn ln_gamma(x: f64) -> f64 {
     const G: f64 = 7.0;
@@ -85,8 +87,21 @@ pub(crate) fn chi2_cdf(x: f64, k: f64) -> f64 {
 /// Quantile `x` with `P(χ²_k ≤ x) = p`, for `0 < p < 1` and `k > 0`.
 ///
 /// Wilson–Hilferty start, then bisection-safeguarded Newton on the CDF.
-pub(crate) fn chi2_quantile(p: f64, k: f64) -> f64 {
-    debug_assert!(p > 0.0 && p < 1.0 && k > 0.0);
+pub(crate) fn chi2_quantile(p: f64, k: f64) -> Result<f64> {
+    if !(p > 0.0 && p < 1.0) {
+        return Err(IgmnError::InvalidParameter {
+            name: "p",
+            value: p,
+            reason: "a quantile's probability must lie in (0, 1)",
+        });
+    }
+    if !(k > 0.0 && k.is_finite()) {
+        return Err(IgmnError::InvalidParameter {
+            name: "k",
+            value: k,
+            reason: "the degrees of freedom must be positive and finite",
+        });
+    }
     let z = normal_quantile(p);
     let h = 2.0 / (9.0 * k);
     let mut x = (k * (1.0 - h + z * h.sqrt()).powi(3)).max(1e-8);
@@ -125,7 +140,7 @@ pub(crate) fn chi2_quantile(p: f64, k: f64) -> f64 {
         }
         x = next;
     }
-    x
+    Ok(x)
 }
 
 /// Standard normal quantile (Acklam's rational approximation, relative error < 1.2e-9),
@@ -199,7 +214,7 @@ mod tests {
             (0.001, 4.0, 0.090_804_035_538_979_11),
         ];
         for (p, k, want) in cases {
-            let got = chi2_quantile(p, k);
+            let got = chi2_quantile(p, k).unwrap();
             assert!(
                 (got - want).abs() < 1e-9 * want.max(1.0),
                 "p={p} k={k}: {got} vs {want}"
@@ -211,7 +226,7 @@ mod tests {
     fn cdf_inverts_quantile() {
         for k in [1.0, 2.0, 7.0, 30.0, 128.0] {
             for p in [0.01, 0.1, 0.5, 0.9, 0.999] {
-                let x = chi2_quantile(p, k);
+                let x = chi2_quantile(p, k).unwrap();
                 assert!((chi2_cdf(x, k) - p).abs() < 1e-12);
             }
         }

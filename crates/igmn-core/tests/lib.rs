@@ -1,6 +1,7 @@
 //! Integration tests of igmn-core: one test binary (see STYLE.md), one module per concern.
 
 mod common;
+mod edges;
 mod errors;
 mod invariants;
 mod persistence;

@@ -11,6 +11,39 @@ thread_local! {
 }
 
 impl Component {
+    /// The paper's eq. 3 density: Σ_r log N(z_r; μ_r, C_rr) over the regions' index ranges,
+    /// each Gaussian the diagonal block of C. Returns (log density, Σ_r d²_r), or `None` if a
+    /// block is not numerically positive definite. O(D³) (one inversion in the fast engine).
+    pub fn region_product(
+        &self,
+        engine: Engine,
+        z: &[f64],
+        spans: &[std::ops::Range<usize>],
+    ) -> Option<(f64, f64)> {
+        let d = self.dim();
+        let cov = match engine {
+            Engine::Fast => std::borrow::Cow::Owned(linalg::spd_inverse(&self.true_mat(), d)?),
+            Engine::Naive => std::borrow::Cow::Borrowed(&self.mat[..]),
+        };
+        let (mut log_dens, mut q) = (0.0, 0.0);
+        for span in spans {
+            let dr = span.len();
+            let idx: Vec<usize> = span.clone().collect();
+            let mut l = vec![0.0; dr * dr];
+            linalg::gather(&cov, d, &idx, &idx, &mut l);
+            if !linalg::cholesky_in_place(&mut l, dr) {
+                return None;
+            }
+            let e: Vec<f64> = span.clone().map(|i| z[i] - self.mean[i]).collect();
+            let mut y = e.clone();
+            linalg::chol_solve(&l, dr, &mut y);
+            let qr = linalg::dot(&e, &y);
+            q += qr;
+            log_dens += -0.5 * (dr as f64 * LN_2PI + linalg::chol_logdet(&l, dr) + qr);
+        }
+        Some((log_dens, q))
+    }
+
     /// Conditional of the target indices `b` given values `a_vals` at indices `a`, with the
     /// indices `o` marginalised out (ALGORITHM.md §4). `a`, `b`, `o` partition 0..D.
     pub fn conditional(

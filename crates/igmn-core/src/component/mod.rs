@@ -42,20 +42,36 @@ pub(crate) struct Component {
     #[serde(default)]
     pub silenced: bool,
     /// A rank-one update of Λ not yet written (fast engine, scalar kernel): the true precision
-    /// is (mat − s·u uᵀ)·scale. It is folded into the next scoring pass, so each learned vector
+    /// is (mat − σ·v vᵀ)·scale. It is folded into the next scoring pass, so each learned vector
     /// reads and writes Λ once instead of reading it twice and writing it once.
     #[serde(skip)]
     pub pending: Option<Pending>,
-    /// The vector u of the pending update (kept allocated between updates).
+    /// The vector v = √|s|·u of the pending update (kept allocated between updates).
     #[serde(skip)]
-    pub pending_u: Vec<f64>,
+    pub pending_v: Vec<f64>,
 }
 
-/// A deferred rank-one update `Λ ← (Λ − s·u uᵀ)·scale`, u in `Component::pending_u`.
+/// A deferred rank-one update `Λ ← (Λ − σ·v vᵀ)·scale` (σ = ±1), v in `Component::pending_v`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Pending {
-    pub s: f64,
+    /// +1 for a downdate of Λ (exact form), −1 for an update (paper form with b < 0).
+    pub sigma: f64,
+    /// 1/a.
     pub scale: f64,
+}
+
+/// The settings one component update needs, gathered once per learned vector.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct UpdateCtx<'a> {
+    pub form: UpdateForm,
+    pub engine: Engine,
+    pub kernel: Kernel,
+    pub refresh_every: u32,
+    pub pd_loss: PdLoss,
+    /// σ_ini per dimension: the covariance a component is reset to in the last-resort repair.
+    pub sigma_ini: &'a [f64],
+    /// log|diag(σ_ini²)|.
+    pub log_det_ini: f64,
 }
 
 impl PartialEq for Component {
@@ -119,7 +135,7 @@ impl Component {
             since_refresh: 0,
             silenced: false,
             pending: None,
-            pending_u: Vec::new(),
+            pending_v: Vec::new(),
         }
     }
 
@@ -129,7 +145,7 @@ impl Component {
             None => std::borrow::Cow::Borrowed(&self.mat),
             Some(p) => {
                 let mut m = self.mat.clone();
-                linalg::rank_one_scaled(&mut m, &self.pending_u, p.s, p.scale);
+                linalg::rank_one_scaled(&mut m, &self.pending_v, p.sigma, p.scale);
                 std::borrow::Cow::Owned(m)
             }
         }
@@ -138,7 +154,7 @@ impl Component {
     /// Writes any pending update into the matrix.
     pub fn materialize(&mut self) {
         if let Some(p) = self.pending.take() {
-            linalg::rank_one_scaled(&mut self.mat, &self.pending_u, p.s, p.scale);
+            linalg::rank_one_scaled(&mut self.mat, &self.pending_v, p.sigma, p.scale);
         }
     }
 
@@ -149,19 +165,14 @@ impl Component {
     }
 
     /// Updates the component with data vector z given `e = z − μ` (old mean), `u` = Λe (fast) and
-    /// `q` = d², and posterior `w` (ALGORITHM.md §2–3).
-    #[allow(clippy::too_many_arguments)]
+    /// `q` = d², and posterior `w` (docs/algorithm.md §2–3).
     pub fn update(
         &mut self,
         e: &[f64],
         u: &[f64],
         q: f64,
         w: f64,
-        form: UpdateForm,
-        engine: Engine,
-        kernel: Kernel,
-        refresh_every: u32,
-        pd_loss: PdLoss,
+        ctx: &UpdateCtx,
     ) -> UpdateEffect {
         self.age += 1;
         self.sp += w;
@@ -173,7 +184,7 @@ impl Component {
         for (m, ei) in self.mean.iter_mut().zip(e) {
             *m += omega * ei;
         }
-        let (a, b) = update_coefficients(form, omega);
+        let (a, b) = update_coefficients(ctx.form, omega);
         // A negligible update: with ω·(1 + d²) below 2⁻⁶⁰ every element of the covariance change
         // (|ω e eᵀ| ≤ ω·d²·C in the PSD order, and 1 − ω rounds to 1) is far below half an ulp,
         // so skipping it changes nothing but rounding. Far components of a high-dimensional
@@ -181,11 +192,11 @@ impl Component {
         if omega * (1.0 + q) < NEGLIGIBLE {
             return UpdateEffect::default();
         }
-        let effect = match engine {
-            Engine::Fast => self.update_precision(u, q, a, b, kernel, refresh_every),
+        let effect = match ctx.engine {
+            Engine::Fast => self.update_precision(e, u, q, a, b, ctx),
             Engine::Naive => self.update_covariance(e, a, b),
         };
-        if pd_loss == PdLoss::Silence {
+        if ctx.pd_loss == PdLoss::Silence {
             // Silenced on a loss; a later successful update (it can only get weight when every
             // density underflows to the floor of `raw_densities`) brings it back, as a matrix
             // whose determinant turns positive again does in the C++ code.
@@ -250,28 +261,17 @@ mod tests {
             assert!((q - q2).abs() < 1e-9 * q.abs().max(1.0));
             assert!((f.log_det - ld2).abs() < 1e-9);
             let w = 0.3 + 0.1 * k as f64;
-            f.update(
-                &e,
-                &u,
-                q,
-                w,
-                UpdateForm::Exact,
-                Engine::Fast,
-                Kernel::Scalar,
-                1000,
-                PdLoss::KeepPrevious,
-            );
-            n.update(
-                &e2,
-                &u2,
-                q2,
-                w,
-                UpdateForm::Exact,
-                Engine::Naive,
-                Kernel::Scalar,
-                1000,
-                PdLoss::KeepPrevious,
-            );
+            let ctx = |engine| UpdateCtx {
+                form: UpdateForm::Exact,
+                engine,
+                kernel: Kernel::Scalar,
+                refresh_every: 1000,
+                pd_loss: PdLoss::KeepPrevious,
+                sigma_ini: &sig,
+                log_det_ini: ld,
+            };
+            f.update(&e, &u, q, w, &ctx(Engine::Fast));
+            n.update(&e2, &u2, q2, w, &ctx(Engine::Naive));
         }
         let cf = f.covariance(Engine::Fast);
         for (x, y) in cf.iter().zip(&n.mat) {

@@ -28,7 +28,7 @@ impl Component {
         let mut next = self.mat.clone();
         for i in 0..d {
             for j in 0..d {
-                next[i * d + j] = a * self.mat[i * d + j] + b * e[i] * e[j];
+                next[i * d + j] = a * self.mat[i * d + j] + b * (e[i] * e[j]);
             }
         }
         match faer_llt(&next, d) {

@@ -19,11 +19,11 @@ impl Igmn {
         let d = self.dim();
         check_vector(mean, d)?;
         check_vector(cov, d * d)?;
-        if !(sp > 0.0 && sp.is_finite()) {
+        if !(sp >= 1.0 && sp.is_finite()) {
             return Err(IgmnError::InvalidParameter {
                 name: "sp",
                 value: sp,
-                reason: "a component's sp must be positive and finite",
+                reason: "a component's sp must be finite and at least 1 (a created component starts at 1, which keeps every learning rate ω at most ½)",
             });
         }
         if age == 0 {
@@ -65,7 +65,7 @@ impl Igmn {
             since_refresh: 0,
             silenced: false,
             pending: None,
-            pending_u: Vec::new(),
+            pending_v: Vec::new(),
         });
         Ok(id)
     }

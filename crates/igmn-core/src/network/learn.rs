@@ -4,8 +4,8 @@
 use rayon::prelude::*;
 
 use super::{Igmn, Learned, posterior_from_log, posterior_into};
-use crate::component::{Component, LN_2PI, UpdateEffect};
-use crate::config::{AfterCreate, Engine, Novelty};
+use crate::component::{Component, LN_2PI, UpdateCtx, UpdateEffect};
+use crate::config::{AfterCreate, Engine, Novelty, PosteriorForm};
 use crate::error::{IgmnError, Result, check_vector};
 use crate::linalg;
 
@@ -15,6 +15,8 @@ pub(super) struct Scratch {
     e: Vec<f64>,
     u: Vec<f64>,
     q: Vec<f64>,
+    /// Novelty distances Σ_r d²_r of the region-product posterior.
+    qn: Vec<f64>,
     log_dens: Vec<f64>,
     post: Vec<f64>,
     /// Per component and region k: Λ_kk⁻¹ u_k (error-driven novelty, several regions).
@@ -33,6 +35,7 @@ impl Scratch {
             (&mut self.u, k * d),
             (&mut self.y, k * d),
             (&mut self.q, k),
+            (&mut self.qn, k),
             (&mut self.log_dens, k),
             (&mut self.post, k),
             (&mut self.log_marg, k * s),
@@ -48,91 +51,77 @@ impl Scratch {
 }
 
 impl Igmn {
-    /// Learns one full data vector z (ALGORITHM.md §2): create if novel, else update every
+    /// Learns one full data vector z (docs/algorithm.md §2): create if novel, else update every
     /// component with its posterior; then remove spurious components.
     ///
-    /// On error the network is unchanged.
+    /// Everything that can fail (a distance or posterior that is not a number) is computed
+    /// before the first change, so on error the network is unchanged.
     pub fn learn(&mut self, z: &[f64]) -> Result<Learned> {
         let d = self.dim();
         check_vector(z, d)?;
         let k = self.comps.len();
-        if k == 0 {
-            let id = self.push_new(z);
-            let mut pd_violations = 0;
-            if self.cfg.raw().after_create == AfterCreate::UpdateAll {
-                // The new component, alone, is updated with its own vector (posterior 1).
-                self.scratch.reserve(1, d, self.cfg.regions().len());
-                let sc = &mut self.scratch;
-                sc.e[..d].iter_mut().for_each(|v| *v = 0.0);
-                sc.u[..d].iter_mut().for_each(|v| *v = 0.0);
-                sc.q[0] = 0.0;
-                sc.post[0] = 1.0;
-                pd_violations = self.update_all();
-            }
-            let removed = self.remove_spurious();
-            self.stats.learned += 1;
-            return Ok(Learned {
-                created: Some(id),
-                removed,
-                pd_violations,
-                novelty: f64::INFINITY,
-            });
-        }
         let s = self.cfg.regions().len();
-        let error_driven = matches!(self.cfg.raw().novelty, Novelty::ErrorDriven { .. });
-        let per_region = error_driven
+        let raw = self.cfg.raw();
+        let (after_create, raw_densities) = (raw.after_create, raw.raw_densities);
+        let per_region = matches!(raw.novelty, Novelty::ErrorDriven { .. })
             && s > 1
-            && self.cfg.raw().reconstruction == crate::config::Reconstruction::RecallOthers;
+            && raw.reconstruction == crate::config::Reconstruction::RecallOthers;
         self.scratch.reserve(k + 1, d, s);
-        self.score_all(z, per_region)?;
-        let any_finite = self.scratch.log_dens[..k].iter().any(|v| v.is_finite());
-        if any_finite {
-            posterior_into(
-                &self.scratch.log_dens[..k],
-                self.comps.iter().map(|c| c.sp),
-                &mut self.scratch.post[..k],
-                self.cfg.raw().raw_densities,
-            );
-        }
-        let novelty = if any_finite {
-            self.novelty_statistic(z, per_region)?
-        } else {
-            f64::INFINITY
-        };
-        let novel = !any_finite
-            || match self.cfg.raw().novelty {
-                Novelty::ErrorDriven { .. } => novelty > self.cfg.threshold(),
-                // "no component has d² below the threshold".
-                Novelty::Likelihood { .. } | Novelty::ChiSquare { .. } => {
-                    novelty.is_nan() || novelty >= self.cfg.threshold()
-                }
-            };
-
-        let mut created = None;
-        let update = if novel {
-            let id = self.push_new(z);
-            created = Some(id);
-            match self.cfg.raw().after_create {
-                AfterCreate::Nothing => false,
-                AfterCreate::UpdateAll => {
-                    // The new component sits at z: e = 0, u = 0, d² = 0.
-                    let sc = &mut self.scratch;
-                    sc.e[k * d..(k + 1) * d].iter_mut().for_each(|v| *v = 0.0);
-                    sc.u[k * d..(k + 1) * d].iter_mut().for_each(|v| *v = 0.0);
-                    sc.q[k] = 0.0;
-                    sc.log_dens[k] = -0.5 * (d as f64 * LN_2PI + self.comps[k].log_det);
-                    posterior_into(
-                        &self.scratch.log_dens[..k + 1],
-                        self.comps.iter().map(|c| c.sp),
-                        &mut self.scratch.post[..k + 1],
-                        self.cfg.raw().raw_densities,
-                    );
-                    true
-                }
+        let mut novelty = f64::INFINITY;
+        let mut any_finite = false;
+        if k > 0 {
+            self.score_all(z, per_region)?;
+            if self.cfg.raw().posterior == PosteriorForm::RegionProduct && s > 1 {
+                self.region_product_scores(z)?;
             }
+            any_finite = self.scratch.log_dens[..k].iter().any(|v| v.is_finite());
+            if any_finite {
+                let sc = &mut self.scratch;
+                posterior_into(
+                    &sc.log_dens[..k],
+                    self.comps.iter().map(|c| c.sp),
+                    &mut sc.post[..k],
+                    raw_densities,
+                );
+                check_posterior(&sc.post[..k])?;
+                novelty = self.novelty_statistic(z, per_region)?;
+            }
+        }
+        let novel = !any_finite || is_novel(self.cfg.raw().novelty, novelty, self.cfg.threshold());
+        // The posterior of the step, over the components plus the one created for z (it sits
+        // at z: e = 0, u = 0, d² = 0): the update's weights under `UpdateAll`, and in every case
+        // where the most likely component is read.
+        let update = !novel || after_create == AfterCreate::UpdateAll;
+        let n_post = if novel { k + 1 } else { k };
+        if novel {
+            let sc = &mut self.scratch;
+            sc.e[k * d..(k + 1) * d].iter_mut().for_each(|v| *v = 0.0);
+            sc.u[k * d..(k + 1) * d].iter_mut().for_each(|v| *v = 0.0);
+            sc.q[k] = 0.0;
+            sc.log_dens[k] = -0.5 * (d as f64 * LN_2PI + self.cfg.log_det_ini());
+            let out = if update { &mut sc.post } else { &mut sc.tmp };
+            posterior_into(
+                &sc.log_dens[..k + 1],
+                self.comps.iter().map(|c| c.sp).chain(std::iter::once(1.0)),
+                &mut out[..k + 1],
+                raw_densities,
+            );
+            check_posterior(&out[..k + 1])?;
+        }
+        let post = if novel && !update {
+            &self.scratch.tmp[..n_post]
         } else {
-            true
+            &self.scratch.post[..n_post]
         };
+        let (best, best_p) = argmax(post);
+        let best_id = if best == k {
+            self.next_id
+        } else {
+            self.comps[best].id
+        };
+
+        // From here on the network changes, and nothing fails.
+        let created = novel.then(|| self.push_new(z));
         let pd_violations = if update { self.update_all() } else { 0 };
         let removed = self.remove_spurious();
         self.stats.learned += 1;
@@ -141,6 +130,7 @@ impl Igmn {
             removed,
             pd_violations,
             novelty,
+            most_likely: (best_id, best_p),
         })
     }
 
@@ -188,6 +178,9 @@ impl Igmn {
                 // Zero likelihood, but its distance still counts for novelty (as in FIGMN).
                 *ld = f64::NEG_INFINITY;
                 lm.iter_mut().for_each(|v| *v = f64::NEG_INFINITY);
+                // No stale reconstruction offsets from an earlier vector either: a silenced
+                // component contributes nothing (its weight is 0 unless every weight is).
+                y.iter_mut().for_each(|v| *v = 0.0);
                 return !qq.is_nan();
             }
             *ld = -0.5 * (d as f64 * LN_2PI + log_det + qq);
@@ -195,7 +188,7 @@ impl Igmn {
                 // Recall of region r from the others reuses u = Λe: with y = Λ_rr⁻¹ u_r,
                 // ẑ_r = z_r − y and d²(others) = d² − u_r·y (ALGORITHM.md §4 rearranged).
                 for (r, lm_r) in lm.iter_mut().enumerate().take(s) {
-                    let span = cfg.span(r);
+                    let span = cfg.span_of(r);
                     let dr = span.len();
                     let ok = REGION_SCRATCH.with(|cell| {
                         let mut l = cell.borrow_mut();
@@ -257,15 +250,63 @@ impl Igmn {
         Ok(())
     }
 
+    /// Replaces log p(z|j) by the paper's product of region marginals (eq. 3) and fills the
+    /// novelty distances `qn` with Σ_r d²_r ([`crate::PosteriorForm::RegionProduct`]). The
+    /// joint e, u and d² that the update needs stay as they are.
+    fn region_product_scores(&mut self, z: &[f64]) -> Result<()> {
+        let k = self.comps.len();
+        let engine = self.engine();
+        let spans: Vec<_> = (0..self.cfg.regions().len())
+            .map(|r| self.cfg.span_of(r))
+            .collect();
+        let par = self.parallel(k);
+        let one = |c: &Component| -> Option<(f64, f64)> {
+            let (ld, q) = c.region_product(engine, z, &spans)?;
+            Some((if c.silenced { f64::NEG_INFINITY } else { ld }, q))
+        };
+        let scores: Option<Vec<(f64, f64)>> = if par {
+            self.comps.par_iter().map(one).collect()
+        } else {
+            self.comps.iter().map(one).collect()
+        };
+        let scores = scores.ok_or_else(|| {
+            IgmnError::Numerical("a region block of a component is not positive definite".into())
+        })?;
+        let sc = &mut self.scratch;
+        for (j, (ld, q)) in scores.into_iter().enumerate() {
+            if ld.is_nan() || q.is_nan() {
+                return Err(IgmnError::Numerical(
+                    "a component's region density is not a number for this input".into(),
+                ));
+            }
+            sc.log_dens[j] = ld;
+            sc.qn[j] = q;
+        }
+        Ok(())
+    }
+
     /// ε for the error-driven criterion, or min_j d²_j for the likelihood and χ² criteria.
     fn novelty_statistic(&mut self, z: &[f64], per_region: bool) -> Result<f64> {
         let k = self.comps.len();
         let d = self.dim();
         match self.cfg.raw().novelty {
-            Novelty::Likelihood { .. } | Novelty::ChiSquare { .. } => Ok(self.scratch.q[..k]
-                .iter()
-                .copied()
-                .fold(f64::INFINITY, f64::min)),
+            Novelty::Likelihood { .. } | Novelty::ChiSquare { .. } => {
+                let product = self.cfg.raw().posterior == PosteriorForm::RegionProduct
+                    && self.cfg.regions().len() > 1;
+                let q = if product {
+                    &self.scratch.qn[..k]
+                } else {
+                    &self.scratch.q[..k]
+                };
+                // NaN-propagating minimum: a NaN distance makes the vector novel.
+                Ok(q.iter().copied().fold(f64::INFINITY, |a, b| {
+                    if a.is_nan() || b.is_nan() {
+                        f64::NAN
+                    } else {
+                        a.min(b)
+                    }
+                }))
+            }
             Novelty::ErrorDriven { .. } => {
                 let range = self.cfg.range();
                 if !per_region {
@@ -283,7 +324,7 @@ impl Igmn {
                 let s = self.cfg.regions().len();
                 let mut eps = 0.0f64;
                 for r in 0..s {
-                    let span = self.cfg.span(r);
+                    let span = self.cfg.span_of(r);
                     let zhat = match self.engine() {
                         Engine::Fast => {
                             let sc = &mut self.scratch;
@@ -299,9 +340,9 @@ impl Igmn {
                                 for j in 0..k {
                                     dev += sc.tmp2[j] * sc.y[j * d + i];
                                 }
-                                worst = worst.max(dev.abs() / range[span.start + t]);
+                                worst = nan_max(worst, dev.abs() / range[span.start + t]);
                             }
-                            eps = eps.max(worst);
+                            eps = nan_max(eps, worst);
                             continue;
                         }
                         Engine::Naive => {
@@ -311,7 +352,7 @@ impl Igmn {
                             self.mixture_recall(&a, &b, &[], &a_vals, false)?.mean
                         }
                     };
-                    eps = eps.max(max_scaled_error(&zhat, &z[span.clone()], &range[span]));
+                    eps = nan_max(eps, max_scaled_error(&zhat, &z[span.clone()], &range[span]));
                 }
                 Ok(eps)
             }
@@ -323,17 +364,19 @@ impl Igmn {
         let d = self.dim();
         let k = self.comps.len();
         let raw = self.cfg.raw();
-        let (form, engine, kernel, every, pd_loss) = (
-            raw.update_form,
-            raw.engine,
-            raw.kernel,
-            raw.refresh_every,
-            raw.pd_loss,
-        );
+        let ctx = UpdateCtx {
+            form: raw.update_form,
+            engine: raw.engine,
+            kernel: raw.kernel,
+            refresh_every: raw.refresh_every,
+            pd_loss: raw.pd_loss,
+            sigma_ini: self.cfg.sigma_ini(),
+            log_det_ini: self.cfg.log_det_ini(),
+        };
         let par = self.parallel(k);
         let sc = &mut self.scratch;
         let one = |c: &mut Component, e: &[f64], u: &[f64], q: f64, w: f64| -> Tally {
-            Tally::from(c.update(e, u, q, w, form, engine, kernel, every, pd_loss))
+            Tally::from(c.update(e, u, q, w, &ctx))
         };
         let tally = if par {
             self.comps
@@ -408,10 +451,73 @@ impl Tally {
     }
 }
 
+/// max_i |ẑ_i − z_i| / range_i, NaN if any term is (f64::max would drop it).
 fn max_scaled_error(zhat: &[f64], z: &[f64], range: &[f64]) -> f64 {
     zhat.iter()
         .zip(z)
         .zip(range)
         .map(|((a, b), r)| (a - b).abs() / r)
-        .fold(0.0, f64::max)
+        .fold(0.0, nan_max)
+}
+
+/// The larger of two values, NaN if either is.
+fn nan_max(a: f64, b: f64) -> f64 {
+    if a.is_nan() || b.is_nan() {
+        f64::NAN
+    } else {
+        a.max(b)
+    }
+}
+
+/// The novelty decision: is a vector with this statistic *not* explained? A NaN statistic is
+/// never "explained" (for every criterion the comparison is written so that NaN is novel).
+pub(crate) fn is_novel(criterion: Novelty, statistic: f64, threshold: f64) -> bool {
+    match criterion {
+        // "the approximation error is larger than ε_max".
+        Novelty::ErrorDriven { .. } => statistic.is_nan() || statistic > threshold,
+        // "no component has d² below the threshold".
+        Novelty::Likelihood { .. } | Novelty::ChiSquare { .. } => {
+            statistic.is_nan() || statistic >= threshold
+        }
+    }
+}
+
+/// A posterior that can weight an update: finite, non-negative, summing to one.
+fn check_posterior(p: &[f64]) -> Result<()> {
+    let sum: f64 = p.iter().sum();
+    if p.iter().all(|v| v.is_finite() && *v >= 0.0) && (sum - 1.0).abs() < 1e-6 {
+        Ok(())
+    } else {
+        Err(IgmnError::Numerical(
+            "the posterior of this vector is not a probability distribution".into(),
+        ))
+    }
+}
+
+/// Index and value of the largest entry (the first on ties).
+pub(crate) fn argmax(p: &[f64]) -> (usize, f64) {
+    p.iter()
+        .enumerate()
+        .fold((0, f64::NEG_INFINITY), |best, (j, &v)| {
+            if v > best.1 { (j, v) } else { best }
+        })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_nan_statistic_is_novel_for_every_criterion() {
+        for c in [
+            Novelty::ErrorDriven { eps_max: 0.1 },
+            Novelty::Likelihood { tau: 0.1 },
+            Novelty::ChiSquare { beta: 0.1 },
+        ] {
+            assert!(is_novel(c, f64::NAN, 0.5), "{c:?}");
+            assert!(!is_novel(c, 0.25, 0.5));
+            assert!(is_novel(c, 0.75, 0.5));
+        }
+        assert!(max_scaled_error(&[f64::NAN, 0.0], &[0.0, 0.0], &[1.0, 1.0]).is_nan());
+    }
 }

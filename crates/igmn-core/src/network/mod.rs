@@ -192,23 +192,30 @@ pub(crate) fn posterior_from_log(log_joint: &[f64], out: &mut [f64]) {
 /// needs one exponential per component and no logarithm.
 pub(crate) fn posterior_into(
     log_dens: &[f64],
-    sp: impl Iterator<Item = f64>,
+    sp: impl Iterator<Item = f64> + Clone,
     out: &mut [f64],
     raw_densities: bool,
 ) {
     if raw_densities {
-        // As the public implementations: density in linear space (NaN → 0, ∞ → MAX), plus the
-        // smallest normal double so that the sum is never zero.
-        let mut s = 0.0;
-        for ((p, l), w) in out.iter_mut().zip(log_dens).zip(sp) {
-            let like = l.exp();
-            let like = if like.is_nan() {
-                0.0
-            } else {
-                like.min(f64::MAX)
-            };
-            *p = w * (like + f64::MIN_POSITIVE);
-            s += *p;
+        // As the public implementations: density in linear space (NaN → 0), plus the smallest
+        // normal double so that the sum is never zero.
+        let raw = |shift: f64, floor: f64, out: &mut [f64]| -> f64 {
+            let mut s = 0.0;
+            for ((p, l), w) in out.iter_mut().zip(log_dens).zip(sp.clone()) {
+                let like = (l - shift).exp();
+                let like = if like.is_nan() { 0.0 } else { like };
+                *p = w * (like + floor);
+                s += *p;
+            }
+            s
+        };
+        let mut s = raw(0.0, f64::MIN_POSITIVE, out);
+        if !(s.is_finite() && s > 0.0) {
+            // A density past f64::MAX (high D, small δ: e^766 at D = 128, δ = 0.001) would
+            // make ∞/∞ = NaN. Scale every density by e^−max instead: the same ratios in exact
+            // arithmetic, the floor (then below e^−max·2⁻¹⁰²² = 0) included.
+            let m = log_dens.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            s = raw(m, 0.0, out);
         }
         for p in out.iter_mut() {
             *p /= s;

@@ -8,8 +8,9 @@ use crate::config::Engine;
 use crate::error::{IgmnError, Result, check_vector};
 
 impl Igmn {
-    /// log p(j) + log p(z|j) for every component.
-    fn log_joint_full(&self, z: &[f64]) -> Result<Vec<f64>> {
+    /// log p(j) + log p(z|j) for every component, p(z|j) the joint Gaussian or (`product`) the
+    /// paper's product of region marginals.
+    fn log_joint_full(&self, z: &[f64], product: bool) -> Result<Vec<f64>> {
         let d = self.dim();
         check_vector(z, d)?;
         if self.comps.is_empty() {
@@ -18,9 +19,21 @@ impl Igmn {
         let log_total = self.total_sp().ln();
         let engine = self.engine();
         let kernel = self.cfg.raw().kernel;
+        let spans: Vec<_> = if product {
+            (0..self.cfg.regions().len())
+                .map(|r| self.cfg.span_of(r))
+                .collect()
+        } else {
+            Vec::new()
+        };
         let one = |c: &Component| -> Option<f64> {
             if c.silenced {
                 return Some(f64::NEG_INFINITY);
+            }
+            if product {
+                let (ld, _) = c.region_product(engine, z, &spans)?;
+                let v = ld + c.sp.ln() - log_total;
+                return (!v.is_nan()).then_some(v);
             }
             let (mut e, mut u) = (vec![0.0; d], vec![0.0; d]);
             let (q, log_det) = match engine {
@@ -38,29 +51,30 @@ impl Igmn {
         out.ok_or_else(|| IgmnError::Numerical("likelihood is not a number".into()))
     }
 
-    /// Posterior p(j | z) of every component for a full vector z (eq. 3), in component order.
+    /// Posterior p(j | z) of every component for a full vector z (eq. 3), in component order,
+    /// from the density the configuration's [`crate::PosteriorForm`] names (as learning uses).
     pub fn posterior(&self, z: &[f64]) -> Result<Vec<f64>> {
-        let lj = self.log_joint_full(z)?;
+        let lj = self.log_joint_full(z, self.product_posterior())?;
         let mut p = vec![0.0; lj.len()];
         posterior_from_log(&lj, &mut p);
         Ok(p)
     }
 
-    /// Log-likelihood log p(z) = log Σ_j p(j) p(z|j) of a full vector.
+    /// Log-likelihood log p(z) = log Σ_j p(j) p(z|j) of a full vector (always the joint
+    /// Gaussians: the density the mixture models).
     pub fn log_likelihood(&self, z: &[f64]) -> Result<f64> {
-        Ok(log_sum_exp(&self.log_joint_full(z)?))
+        Ok(log_sum_exp(&self.log_joint_full(z, false)?))
     }
 
     /// The most likely component ("concept") for z: its id and posterior.
     pub fn most_likely(&self, z: &[f64]) -> Result<(u64, f64)> {
-        let p = self.posterior(z)?;
-        let (j, &pj) = p
-            .iter()
-            .enumerate()
-            .fold((0, &f64::NEG_INFINITY), |best, cur| {
-                if cur.1 > best.1 { cur } else { best }
-            });
+        let (j, pj) = super::learn::argmax(&self.posterior(z)?);
         Ok((self.comps[j].id, pj))
+    }
+
+    fn product_posterior(&self) -> bool {
+        self.cfg.raw().posterior == crate::config::PosteriorForm::RegionProduct
+            && self.cfg.regions().len() > 1
     }
 
     /// Posterior p(j | a) given only some regions: the marginal over the given regions with the
@@ -129,7 +143,7 @@ impl Igmn {
             if std::mem::replace(&mut seen[r], true) {
                 return Err(IgmnError::RegionOverlap(self.cfg.regions()[r].name.clone()));
             }
-            Ok(self.cfg.span(r).collect())
+            Ok(self.cfg.span_of(r).collect())
         };
         let mut a = Vec::new();
         for g in given {
@@ -144,7 +158,7 @@ impl Igmn {
         }
         let o = (0..self.cfg.regions().len())
             .filter(|&r| !seen[r])
-            .flat_map(|r| self.cfg.span(r))
+            .flat_map(|r| self.cfg.span_of(r))
             .collect();
         Ok((a, b, o))
     }

@@ -37,6 +37,11 @@ pub struct Learned {
     /// The novelty statistic: ε (error-driven), or the smallest d² (likelihood, chi-square);
     /// infinite for the first vector.
     pub novelty: f64,
+    /// The most likely component for z and its posterior p(j | z) (the "concept" of this
+    /// step): over the components as scored for z, plus the one created for it if z was novel,
+    /// before the update moves them; the id may belong to a component that the removal rule
+    /// dropped at the end of the same step (possible only with v_min < 1).
+    pub most_likely: (u64, f64),
 }
 
 /// A recall result: estimate of the target regions, its covariance, and p(j | given).
