@@ -21,7 +21,7 @@ use crate::network::{Igmn, Stats};
 /// First bytes of every model file.
 pub(crate) const MAGIC: [u8; 8] = *b"IGMN-RS\0";
 /// Current file format version.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 /// Largest payload accepted (guards allocation on a corrupt length field).
 const MAX_PAYLOAD: u64 = 1 << 34;
 
@@ -161,6 +161,9 @@ fn validate(file: ModelFile) -> Result<Igmn> {
         }
         if !(c.sp >= 1.0 && c.sp.is_finite()) || c.age == 0 {
             return Err(bad("sp must be at least 1, age at least 1"));
+        }
+        if !(c.cond >= 1.0 && c.cond.is_finite()) {
+            return Err(bad("condition estimate must be finite and at least 1"));
         }
         if c.since_refresh > file.config.refresh_every {
             return Err(bad("refresh counter beyond its period"));

@@ -164,10 +164,10 @@ fn sp_below_one_is_refused() {
         ));
     }
     assert!(net.is_empty());
-    net.insert_component(&[0.5], &[0.01], 1.0, 1).unwrap();
+    net.insert_component(&[0.5], &[0.01], 1.375, 1).unwrap();
     // A file whose component has sp < 1 is corrupt.
     let mut bytes = net.to_bytes().unwrap();
-    let sp1 = 1.0f64.to_le_bytes();
+    let sp1 = 1.375f64.to_le_bytes();
     let pos = bytes
         .windows(8)
         .rposition(|w| w == sp1)

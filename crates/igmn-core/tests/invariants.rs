@@ -26,8 +26,100 @@ fn novelty_from(sel: u8, d: usize) -> Novelty {
     }
 }
 
+/// p(j | z) ∝ p(j) · Π_r N(z_r; μ_r, C_rr) over the given index ranges (one range 0..D: the
+/// joint Gaussian), from `common`'s independent inverse and log-determinant.
+fn direct_posterior(
+    net: &igmn_core::Igmn,
+    z: &[f64],
+    spans: &[std::ops::Range<usize>],
+) -> Vec<f64> {
+    let d = net.dim();
+    let logw: Vec<f64> = net
+        .components()
+        .map(|c| {
+            let cv = c.covariance();
+            let mut l = c.prior().ln();
+            for sp in spans {
+                let idx: Vec<usize> = sp.clone().collect();
+                let n = idx.len();
+                let blk: Vec<f64> = idx
+                    .iter()
+                    .flat_map(|&i| idx.iter().map(move |&j| (i, j)))
+                    .map(|(i, j)| cv[i * d + j])
+                    .collect();
+                let inv = inverse(&blk, n);
+                let e: Vec<f64> = idx.iter().map(|&i| z[i] - c.mean()[i]).collect();
+                let q: f64 = (0..n)
+                    .map(|a| (0..n).map(|b| e[a] * inv[a * n + b] * e[b]).sum::<f64>())
+                    .sum();
+                l += -0.5 * (n as f64 * (2.0 * std::f64::consts::PI).ln() + log_det(&blk, n) + q);
+            }
+            l
+        })
+        .collect();
+    let mx = logw.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    let tot: f64 = logw.iter().map(|l| (l - mx).exp()).sum();
+    logw.iter().map(|l| (l - mx).exp() / tot).collect()
+}
+
 proptest! {
     #![proptest_config(config(64))]
+
+    /// The paper's eq. 3 (product of region marginals) as the learning posterior: the network's
+    /// posterior equals the direct product computation, and the most likely component that
+    /// `learn` reports is the argmax of it (over the components plus any just created).
+    #[test]
+    fn region_product_posterior_matches_direct(seed in any::<u64>(), d in 2usize..=8, n in 20usize..150, k in 1usize..4) {
+        let mut s = random_stream(seed, d, n, k, false);
+        if s.regions.len() == 1 {
+            let r = s.regions.pop().unwrap();
+            let cut = r.dim() / 2;
+            s.regions.push(igmn_core::Region::new("a", r.min[..cut].to_vec(), r.max[..cut].to_vec()));
+            s.regions.push(igmn_core::Region::new("b", r.min[cut..].to_vec(), r.max[cut..].to_vec()));
+        }
+        let mut spans = Vec::new();
+        let mut off = 0;
+        for r in &s.regions {
+            spans.push(off..off + r.dim());
+            off += r.dim();
+        }
+        let cfg = IgmnConfig::new(s.regions.clone()).delta(0.15).posterior(igmn_core::PosteriorForm::RegionProduct);
+        let mut net = igmn_core::Igmn::new(cfg).unwrap();
+        for (t, z) in s.rows.iter().enumerate() {
+            let before = net.clone();
+            let out = net.learn(z).unwrap();
+            if !before.is_empty() && out.created.is_none() {
+                let direct = direct_posterior(&before, z, &spans);
+                let (j, pj) = direct.iter().enumerate().fold((0, -1.0), |b, (j, &p)| if p > b.1 { (j, p) } else { b });
+                let id = before.components().nth(j).unwrap().id();
+                prop_assert_eq!(out.most_likely.0, id);
+                prop_assert!((out.most_likely.1 - pj).abs() < 1e-7);
+            }
+            if t % 13 == 0 && !net.is_empty() {
+                let p = net.posterior(z).unwrap();
+                let direct = direct_posterior(&net, z, &spans);
+                prop_assert!(close(&p, &direct, 1e-7), "{:?} vs {:?}", p, direct);
+            }
+        }
+    }
+
+    /// The per-region reconstruction of the error-driven criterion (each region recalled from
+    /// the others) gives the same decisions and components in both engines.
+    #[test]
+    fn fast_matches_naive_with_recall_others(seed in any::<u64>(), d in 2usize..=8, n in 20usize..150, k in 1usize..4) {
+        let s = random_stream(seed, d, n, k, seed % 2 == 0);
+        let base = IgmnConfig::new(s.regions.clone()).delta(0.1)
+            .reconstruction(igmn_core::Reconstruction::RecallOthers);
+        let fast = learn_all(base.clone().engine(Engine::Fast), &s.rows);
+        let naive = learn_all(base.engine(Engine::Naive), &s.rows);
+        prop_assert_eq!(fast.stats().created, naive.stats().created);
+        prop_assert_eq!(fast.len(), naive.len());
+        for (a, b) in fast.components().zip(naive.components()) {
+            prop_assert_eq!(a.id(), b.id());
+            prop_assert!(close(a.mean(), b.mean(), 1e-9));
+            prop_assert!(close(&a.covariance(), &b.covariance(), 1e-8));
+        }
+    }
 
     /// Posteriors and priors sum to one; every precision is SPD and Λ·C ≈ I.
     #[test]
@@ -41,6 +133,10 @@ proptest! {
             if t % 17 == 0 || t + 1 == n {
                 let p = net.posterior(z).unwrap();
                 prop_assert!((p.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+                // Against a direct computation: p(j|z) ∝ p(j)·N(z; μ_j, C_j) from an
+                // independent inverse and determinant of each covariance.
+                let direct = direct_posterior(&net, z, &[0..d]);
+                prop_assert!(close(&p, &direct, 1e-7), "{:?} vs direct {:?}", p, direct);
                 prop_assert!(p.iter().all(|&x| (0.0..=1.0).contains(&x)));
                 let priors: f64 = net.components().map(|c| c.prior()).sum();
                 prop_assert!((priors - 1.0).abs() < 1e-12);

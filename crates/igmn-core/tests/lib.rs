@@ -6,3 +6,4 @@ mod errors;
 mod invariants;
 mod persistence;
 mod regression;
+mod round_trip;

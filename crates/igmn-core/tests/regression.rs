@@ -156,8 +156,13 @@ fn paper_form_violations_are_counted_on_real_streams() {
     for c in paper.components() {
         assert!(is_spd(&c.precision(), 10));
     }
-    // Not asserted > 0: whether this stream triggers it is data-dependent; the count is visible.
-    let _ = paper.stats().pd_violations;
+    // The paper form's update (1−ω)C + ω(1−3ω+ω²)eeᵀ loses positive definiteness on this
+    // stream; every such update was skipped (the components above stayed SPD) and counted.
+    assert!(
+        paper.stats().pd_violations > 0,
+        "the paper form lost positive definiteness {} times",
+        paper.stats().pd_violations
+    );
 }
 
 /// The faer kernels and the scalar kernels give the same model up to rounding.

@@ -10,6 +10,15 @@ use crate::linalg;
 /// cancellation along e would amplify Λ's rounding more than a million times.
 const AMPLIFICATION_LIMIT: f64 = 1_048_576.0;
 
+/// Condition estimate beyond which an update re-factorises instead of stepping by rank one
+/// (10¹²: rank-one rounding then still moves log|C| by far less than the loader's 10⁻⁶).
+pub(crate) const KAPPA_REFACTOR: f64 = 1e12;
+
+/// Smallest relative Cholesky pivot a stored matrix keeps (10⁻¹⁰, a scaled condition number
+/// of about 10¹⁰): below it a dimension is determined by the others to within the last six
+/// of the sixteen digits, and double precision cannot keep Λ and log|C| consistent.
+pub(crate) const PIVOT_FLOOR: f64 = 1e-10;
+
 thread_local! {
     static REFRESH_SCRATCH: RefCell<Vec<f64>> = const { RefCell::new(Vec::new()) };
 }
@@ -92,13 +101,16 @@ impl Component {
             effect.pd_violation = true;
             return effect;
         }
-        if cq.abs() > AMPLIFICATION_LIMIT {
-            // Λ' = (Λ − s·uuᵀ)/a subtracts s·q² ≈ q from q along e: the rounding of Λ is
-            // amplified |c|·q times there. Beyond 2²⁰ that would cost more than six of the
-            // sixteen digits, so take the O(D³) road: C' = a·C + b·eeᵀ adds instead of
-            // cancelling, then Λ' = C'⁻¹ and log|C'| from its Cholesky factor.
+        // The variance along e changes by the factor den, so the condition number by at most
+        // max(den, 1/den).
+        let grown = self.cond * den.max(1.0 / den);
+        if cq.abs() > AMPLIFICATION_LIMIT || !(grown <= KAPPA_REFACTOR) {
+            // Either Λ' = (Λ − s·uuᵀ)/a would subtract s·q² ≈ q from q along e (the rounding
+            // of Λ amplified |c|·q times there), or Λ may have become too ill-conditioned for
+            // rank-one steps to keep log|C| and Λ consistent: take the O(D³) road.
             return self.update_by_refactorising(e, a, b, ctx);
         }
+        self.cond = grown;
         let s = c / den;
         let scale = 1.0 / a;
         // v = √|s|·u and σ = sign(s): σ·v vᵀ = s·uuᵀ with an exactly symmetric product.
@@ -139,7 +151,8 @@ impl Component {
         effect
     }
 
-    /// The update through the covariance: C = Λ⁻¹, C' = a·C + b·eeᵀ, Λ' = C'⁻¹ (O(D³)).
+    /// The update through the covariance: C = Λ⁻¹, C' = a·C + b·eeᵀ (kept within the condition
+    /// floor), Λ' = C'⁻¹, log|C'| from Λ' (O(D³)).
     fn update_by_refactorising(
         &mut self,
         e: &[f64],
@@ -151,7 +164,7 @@ impl Component {
         let d = self.dim();
         let mut effect = UpdateEffect::default();
         let Some(mut cov) = linalg::spd_inverse(&self.mat, d) else {
-            // Λ itself no longer factors: repair it first, then take the ordinary road.
+            // Λ itself no longer factors: repair it, and skip this update's covariance part.
             self.refresh_or_reset(ctx, &mut effect);
             return effect;
         };
@@ -160,24 +173,47 @@ impl Component {
                 cov[i * d + j] = a * cov[i * d + j] + b * (e[i] * e[j]);
             }
         }
-        let mut l = cov;
-        if !linalg::cholesky_in_place(&mut l, d) {
+        // C' is positive definite in exact arithmetic (den > 0 was checked); rounding can
+        // still leave it beyond what a double represents: floor its conditioning.
+        let Some((l, floored)) = floor_and_factor(&mut cov, d) else {
             effect.pd_violation = true;
             return effect;
-        }
-        let log_det = linalg::chol_logdet(&l, d);
+        };
         let mut inv = vec![0.0; d * d];
         linalg::chol_inverse(&l, d, &mut inv);
-        if !inv.iter().all(|v| v.is_finite()) || !log_det.is_finite() {
+        if !inv.iter().all(|v| v.is_finite()) {
             effect.pd_violation = true;
             return effect;
         }
-        self.mat = inv;
-        self.log_det = log_det;
-        self.since_refresh = 0;
-        effect.changed = true;
-        effect.refreshed = Some(0.0);
+        let old = std::mem::replace(&mut self.mat, inv);
+        match self.factor_precision() {
+            Some(fl) => {
+                effect.repaired = floored || fl;
+                effect.changed = true;
+                effect.refreshed = Some(0.0);
+            }
+            None => {
+                self.mat = old;
+                self.refresh_or_reset(ctx, &mut effect);
+                effect.pd_violation = true;
+            }
+        }
         effect
+    }
+
+    /// Factorises Λ (flooring its conditioning if needed) and sets log|C|, `cond` and the
+    /// refresh counter from it, exactly as the loader recomputes them. Returns whether the floor
+    /// changed Λ, or `None` if Λ does not factor even then.
+    fn factor_precision(&mut self) -> Option<bool> {
+        let d = self.dim();
+        let mut lam = std::mem::take(&mut self.mat);
+        let result = floor_and_factor(&mut lam, d);
+        self.mat = lam;
+        let (l, floored) = result?;
+        self.log_det = -linalg::chol_logdet(&l, d);
+        self.cond = 1.0 / min_pivot_ratio(&l, &self.mat, d);
+        self.since_refresh = 0;
+        Some(floored)
     }
 
     /// [`Component::refresh`], and when even a ridge cannot make Λ factor (it holds non-finite
@@ -197,53 +233,68 @@ impl Component {
                 self.log_det = ctx.log_det_ini;
                 self.pending = None;
                 self.since_refresh = 0;
+                self.cond = 1.0;
                 effect.refreshed = Some(f64::INFINITY);
                 effect.repaired = true;
             }
         }
     }
 
-    /// Re-derives log|C| from a Cholesky factorisation of Λ; regularises Λ with a growing ridge
-    /// if that fails. Returns (|change of log|C||, whether Λ had to be repaired), or `None` when
-    /// no ridge up to 10⁴⁸ × the mean diagonal makes Λ factor (non-finite entries).
+    /// Re-derives log|C| (and the condition estimate) from a Cholesky factorisation of Λ,
+    /// flooring Λ's conditioning first when rounding has pushed it out of what a double
+    /// represents. Returns (|change of log|C||, whether Λ had to be changed), or `None` when Λ
+    /// cannot be made to factor (non-finite entries).
     pub fn refresh(&mut self) -> Option<(f64, bool)> {
         self.materialize();
-        let d = self.dim();
-        self.since_refresh = 0;
-        REFRESH_SCRATCH.with(|cell| {
-            let mut l = cell.borrow_mut();
-            l.clear();
-            l.extend_from_slice(&self.mat);
-            if linalg::cholesky_in_place(&mut l, d) {
-                let fresh = -linalg::chol_logdet(&l, d);
-                let drift = (fresh - self.log_det).abs();
-                let drift = if drift.is_finite() {
-                    drift
-                } else {
-                    f64::INFINITY
-                };
-                self.log_det = fresh;
-                return Some((drift, false));
-            }
-            // Rounding has pushed Λ out of the PD cone: add a growing ridge until it factors.
-            let mean_diag = (0..d).map(|i| self.mat[i * d + i].abs()).sum::<f64>() / d as f64;
-            if !mean_diag.is_finite() || self.mat.iter().any(|v| !v.is_finite()) {
-                return None;
-            }
-            let mut ridge = 1e-12 * mean_diag.max(f64::MIN_POSITIVE);
-            for _ in 0..60 {
-                for i in 0..d {
-                    self.mat[i * d + i] += ridge;
-                }
-                l.clear();
-                l.extend_from_slice(&self.mat);
-                if linalg::cholesky_in_place(&mut l, d) {
-                    self.log_det = -linalg::chol_logdet(&l, d);
-                    return Some((f64::INFINITY, true));
-                }
-                ridge *= 10.0;
-            }
-            None
-        })
+        if self.mat.iter().any(|v| !v.is_finite()) {
+            return None;
+        }
+        let before = self.log_det;
+        let floored = self.factor_precision()?;
+        let drift = (self.log_det - before).abs();
+        Some((
+            if floored || !drift.is_finite() {
+                f64::INFINITY
+            } else {
+                drift
+            },
+            floored,
+        ))
     }
+}
+
+/// Smallest relative Cholesky pivot min_i L_ii² / A_ii ∈ (0, 1]: the share of dimension i's
+/// variance (or precision) not explained by the dimensions before it. Its inverse is a lower
+/// estimate of A's condition number after diagonal scaling.
+fn min_pivot_ratio(l: &[f64], a: &[f64], d: usize) -> f64 {
+    (0..d)
+        .map(|i| l[i * d + i] * l[i * d + i] / a[i * d + i])
+        .fold(1.0, f64::min)
+}
+
+/// Cholesky factor of the SPD matrix `m`, after raising its diagonal by a relative ridge
+/// (m_ii ← m_ii·(1 + τ), τ from [`PIVOT_FLOOR`] up by 10× a try) while the factorisation fails
+/// or a relative pivot falls below [`PIVOT_FLOOR`]. A relative ridge is invariant to the units
+/// of each dimension. Returns the factor and whether `m` was changed; `None` for a matrix with
+/// a non-positive or non-finite diagonal, or one no ridge up to 10¹⁰ makes factor.
+pub(crate) fn floor_and_factor(m: &mut [f64], d: usize) -> Option<(Vec<f64>, bool)> {
+    if (0..d).any(|i| !(m[i * d + i] > 0.0 && m[i * d + i].is_finite())) {
+        return None;
+    }
+    let mut l = m.to_vec();
+    if linalg::cholesky_in_place(&mut l, d) && min_pivot_ratio(&l, m, d) >= PIVOT_FLOOR {
+        return Some((l, false));
+    }
+    let mut tau = PIVOT_FLOOR;
+    for _ in 0..20 {
+        for i in 0..d {
+            m[i * d + i] *= 1.0 + tau;
+        }
+        l.copy_from_slice(m);
+        if linalg::cholesky_in_place(&mut l, d) && min_pivot_ratio(&l, m, d) >= PIVOT_FLOOR {
+            return Some((l, true));
+        }
+        tau *= 10.0;
+    }
+    None
 }

@@ -5,7 +5,7 @@
 //! at every use; `conditional.rs` holds the per-component conditionals of recall (§4).
 
 mod conditional;
-mod fast;
+pub(crate) mod fast;
 mod naive;
 
 pub(crate) use conditional::Conditional;
@@ -38,6 +38,11 @@ pub(crate) struct Component {
     pub age: u64,
     /// Rank-one updates since the last Cholesky re-derivation (fast engine).
     pub since_refresh: u32,
+    /// Fast engine: an upper estimate of the scaled condition number of Λ — measured
+    /// (1 / the smallest relative Cholesky pivot) at the last factorisation, times the growth
+    /// max(den, 1/den) of every rank-one step since. Past [`fast::KAPPA_REFACTOR`] the next
+    /// update goes through a fresh factorisation.
+    pub cond: f64,
     /// Silenced after a loss of positive definiteness ([`crate::PdLoss::Silence`]).
     #[serde(default)]
     pub silenced: bool,
@@ -84,6 +89,7 @@ impl PartialEq for Component {
             && self.sp == o.sp
             && self.age == o.age
             && self.since_refresh == o.since_refresh
+            && self.cond.to_bits() == o.cond.to_bits()
             && self.silenced == o.silenced
             && *self.true_mat() == *o.true_mat()
     }
@@ -133,6 +139,7 @@ impl Component {
             sp: 1.0,
             age: 1,
             since_refresh: 0,
+            cond: 1.0,
             silenced: false,
             pending: None,
             pending_v: Vec::new(),

@@ -63,6 +63,7 @@ impl Igmn {
             sp,
             age,
             since_refresh: 0,
+            cond: 1.0,
             silenced: false,
             pending: None,
             pending_v: Vec::new(),
