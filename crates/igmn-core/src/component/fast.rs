@@ -104,7 +104,7 @@ impl Component {
         // The variance along e changes by the factor den, so the condition number by at most
         // max(den, 1/den).
         let grown = self.cond * den.max(1.0 / den);
-        if cq.abs() > AMPLIFICATION_LIMIT || !(grown <= KAPPA_REFACTOR) {
+        if cq.abs() > AMPLIFICATION_LIMIT || grown.is_nan() || grown > KAPPA_REFACTOR {
             // Either Λ' = (Λ − s·uuᵀ)/a would subtract s·q² ≈ q from q along e (the rounding
             // of Λ amplified |c|·q times there), or Λ may have become too ill-conditioned for
             // rank-one steps to keep log|C| and Λ consistent: take the O(D³) road.
