@@ -135,7 +135,8 @@ proptest! {
                 prop_assert!((p.iter().sum::<f64>() - 1.0).abs() < 1e-12);
                 // Against a direct computation: p(j|z) ∝ p(j)·N(z; μ_j, C_j) from an
                 // independent inverse and determinant of each covariance.
-                let direct = direct_posterior(&net, z, &[0..d]);
+                let whole = std::iter::once(0..d).collect::<Vec<_>>();
+                let direct = direct_posterior(&net, z, &whole);
                 prop_assert!(close(&p, &direct, 1e-7), "{:?} vs direct {:?}", p, direct);
                 prop_assert!(p.iter().all(|&x| (0.0..=1.0).contains(&x)));
                 let priors: f64 = net.components().map(|c| c.prior()).sum();
