@@ -113,14 +113,61 @@ pub enum IgmnError {
     /// A model file is not an igmn model, has an unknown version, is truncated or corrupt.
     #[error("corrupt or unsupported model file: {0}")]
     CorruptModel(String),
-    /// Reading or writing a model file failed.
-    #[error("i/o error: {0}")]
-    Io(String),
+    /// Two networks (or a network and a plan) that an operation needs to match do not.
+    #[error("incompatible: {0}")]
+    Incompatible(String),
+    /// A [`crate::RecallPlan`] used after the network changed (learning, editing), or with
+    /// another network: prepare it again.
+    #[error("the recall plan was prepared for another state of the network")]
+    StalePlan,
+    /// Reading or writing a model file failed; the operating system's error is the source.
+    #[error("{context}: {source}")]
+    Io {
+        /// What was being done, with the path.
+        context: String,
+        /// The underlying error.
+        #[source]
+        source: IoSource,
+    },
 }
 
-impl From<std::io::Error> for IgmnError {
-    fn from(e: std::io::Error) -> Self {
-        IgmnError::Io(e.to_string())
+/// An [`std::io::Error`] that can be cloned and compared (by kind and message), so that
+/// [`IgmnError`] stays `Clone + PartialEq`.
+#[derive(Debug, Clone)]
+pub struct IoSource(std::sync::Arc<std::io::Error>);
+
+impl IoSource {
+    /// The operating system's error.
+    pub fn io_error(&self) -> &std::io::Error {
+        &self.0
+    }
+}
+
+impl PartialEq for IoSource {
+    fn eq(&self, o: &Self) -> bool {
+        self.0.kind() == o.0.kind() && self.0.to_string() == o.0.to_string()
+    }
+}
+
+impl std::fmt::Display for IoSource {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.0.fmt(f)
+    }
+}
+
+impl std::error::Error for IoSource {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        Some(&*self.0)
+    }
+}
+
+impl IgmnError {
+    /// An [`IgmnError::Io`] for `context` caused by `e`.
+    pub fn io(context: impl Into<String>, e: std::io::Error) -> Self {
+        IgmnError::Io {
+            context: context.into(),
+            source: IoSource(std::sync::Arc::new(e)),
+        }
     }
 }
 

@@ -36,6 +36,7 @@
 mod component;
 mod config;
 mod error;
+mod gaussian;
 mod linalg;
 mod network;
 mod persist;
@@ -45,8 +46,9 @@ pub use config::{
     AfterCreate, CheckedConfig, Engine, IgmnConfig, Kernel, Novelty, Parallelism, PdLoss,
     PosteriorForm, Reconstruction, Region, UpdateForm,
 };
-pub use error::{IgmnError, Result};
-pub use network::{ComponentView, Estimate, Igmn, Learned, RegionRef, Stats};
+pub use error::{IgmnError, IoSource, Result};
+pub use gaussian::Gaussian;
+pub use network::{Absorb, ComponentView, Estimate, Igmn, Learned, RecallPlan, RegionRef, Stats};
 pub use persist::FORMAT_VERSION;
 
 /// The chi-square quantile χ²_k⁻¹(p), as used by [`Novelty::ChiSquare`] (exposed for tools);

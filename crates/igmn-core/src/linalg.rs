@@ -144,29 +144,84 @@ pub(crate) fn chol_solve(l: &[f64], n: usize, b: &mut [f64]) {
 
 /// `out = (L Lᵀ)⁻¹`, symmetric, from the Cholesky factor.
 pub(crate) fn chol_inverse(l: &[f64], n: usize, out: &mut [f64]) {
-    let mut col = vec![0.0; n];
+    let mut col = vec![0.0; n * n];
     chol_inverse_with(l, n, out, &mut col);
 }
 
-/// [`chol_inverse`] with a caller-supplied column buffer of length `n`.
-pub(crate) fn chol_inverse_with(l: &[f64], n: usize, out: &mut [f64], col: &mut [f64]) {
-    let col = &mut col[..n];
+/// [`chol_inverse`] with a caller-supplied buffer of `n²` values: W = L⁻¹ (a triangular
+/// inverse, n³/6 multiply-adds), then A⁻¹ = WᵀW on the lower triangle only (n³/6), mirrored:
+/// a third of the work of solving for each of the n columns, and exactly symmetric.
+pub(crate) fn chol_inverse_with(l: &[f64], n: usize, out: &mut [f64], w: &mut [f64]) {
+    let w = &mut w[..n * n];
+    w.iter_mut().for_each(|v| *v = 0.0);
+    // Column j of W solves L·w = e_j; w is zero above j.
     for j in 0..n {
-        col.iter_mut().for_each(|c| *c = 0.0);
-        col[j] = 1.0;
-        chol_solve(l, n, col);
-        for i in 0..n {
-            out[i * n + j] = col[i];
+        w[j * n + j] = 1.0 / l[j * n + j];
+        for i in j + 1..n {
+            let mut s = 0.0;
+            for k in j..i {
+                s -= l[i * n + k] * w[k * n + j];
+            }
+            w[i * n + j] = s / l[i * n + i];
         }
     }
-    // Symmetrise: the two triangles come from different solves.
+    // (WᵀW)_ij = Σ_{k ≥ max(i,j)} W_ki W_kj.
     for i in 0..n {
-        for j in i + 1..n {
-            let v = 0.5 * (out[i * n + j] + out[j * n + i]);
-            out[i * n + j] = v;
-            out[j * n + i] = v;
+        for j in 0..=i {
+            let mut s = 0.0;
+            for k in i..n {
+                s += w[k * n + i] * w[k * n + j];
+            }
+            out[i * n + j] = s;
+            out[j * n + i] = s;
         }
     }
+}
+
+/// Inverse and determinant of a general square matrix by LU with partial pivoting, or `None`
+/// for a singular (or non-finite) one. For the small maps of [`crate::Igmn::transform_region`].
+pub(crate) fn lu_inverse(m: &[f64], n: usize) -> Option<(Vec<f64>, f64)> {
+    let mut a = m.to_vec();
+    let mut inv = vec![0.0; n * n];
+    for i in 0..n {
+        inv[i * n + i] = 1.0;
+    }
+    let scale = m.iter().fold(0.0f64, |s, v| s.max(v.abs()));
+    if !(scale > 0.0 && scale.is_finite()) {
+        return None;
+    }
+    let mut det = 1.0;
+    for c in 0..n {
+        let p = (c..n).max_by(|&x, &y| a[x * n + c].abs().total_cmp(&a[y * n + c].abs()))?;
+        if a[p * n + c].abs() <= 1e-14 * scale {
+            return None;
+        }
+        if p != c {
+            for k in 0..n {
+                a.swap(p * n + k, c * n + k);
+                inv.swap(p * n + k, c * n + k);
+            }
+            det = -det;
+        }
+        let piv = a[c * n + c];
+        det *= piv;
+        for k in 0..n {
+            a[c * n + k] /= piv;
+            inv[c * n + k] /= piv;
+        }
+        for r in 0..n {
+            if r != c {
+                let f = a[r * n + c];
+                if f != 0.0 {
+                    for k in 0..n {
+                        a[r * n + k] -= f * a[c * n + k];
+                        inv[r * n + k] -= f * inv[c * n + k];
+                    }
+                }
+            }
+        }
+    }
+    det.is_finite().then_some((inv, det))
 }
 
 /// Copies the sub-matrix `m[rows, cols]` of an `n × n` row-major matrix into `out`.
@@ -350,6 +405,21 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn lu_inverse_inverts_and_gives_the_determinant() {
+        let m = [0.0, 2.0, 1.0, 1.0, 1.0, 0.0, 3.0, 0.0, 1.0];
+        let (inv, det) = lu_inverse(&m, 3).unwrap();
+        // det = 0·(1·1 − 0) − 2·(1·1 − 0·3) + 1·(0 − 3) = −5.
+        assert!((det + 5.0).abs() < 1e-12);
+        for i in 0..3 {
+            for j in 0..3 {
+                let s: f64 = (0..3).map(|k| m[i * 3 + k] * inv[k * 3 + j]).sum();
+                assert!((s - if i == j { 1.0 } else { 0.0 }).abs() < 1e-12);
+            }
+        }
+        assert!(lu_inverse(&[1.0, 2.0, 2.0, 4.0], 2).is_none());
     }
 
     #[test]

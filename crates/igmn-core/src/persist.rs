@@ -60,7 +60,7 @@ impl Igmn {
             stats: self.stats.clone(),
         };
         let payload = bincode::serde::encode_to_vec(&file, bincode::config::standard())
-            .map_err(|e| IgmnError::Io(format!("encoding the model: {e}")))?;
+            .map_err(|e| IgmnError::Incompatible(format!("encoding the model: {e}")))?;
         let mut out = Vec::with_capacity(payload.len() + 28);
         out.extend_from_slice(&MAGIC);
         out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
@@ -111,9 +111,12 @@ impl Igmn {
         let path = path.as_ref();
         let bytes = self.to_bytes()?;
         let dir = path.parent().filter(|p| !p.as_os_str().is_empty());
-        let name = path
-            .file_name()
-            .ok_or_else(|| IgmnError::Io(format!("{}: not a file path", path.display())))?;
+        let name = path.file_name().ok_or_else(|| {
+            IgmnError::io(
+                format!("writing {}", path.display()),
+                std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a file path"),
+            )
+        })?;
         let tmp_name = format!(".{}.tmp-{}", name.to_string_lossy(), std::process::id());
         let tmp = match dir {
             Some(d) => d.join(tmp_name),
@@ -127,7 +130,7 @@ impl Igmn {
         })();
         if let Err(e) = result {
             let _ = std::fs::remove_file(&tmp);
-            return Err(IgmnError::Io(format!("writing {}: {e}", path.display())));
+            return Err(IgmnError::io(format!("writing {}", path.display()), e));
         }
         Ok(())
     }
@@ -136,7 +139,7 @@ impl Igmn {
     pub fn load(path: impl AsRef<Path>) -> Result<Igmn> {
         let path = path.as_ref();
         let bytes = std::fs::read(path)
-            .map_err(|e| IgmnError::Io(format!("reading {}: {e}", path.display())))?;
+            .map_err(|e| IgmnError::io(format!("reading {}", path.display()), e))?;
         Igmn::from_bytes(&bytes)
     }
 }

@@ -4,6 +4,7 @@ mod common;
 mod edges;
 mod errors;
 mod invariants;
+mod operations;
 mod persistence;
 mod regression;
 mod round_trip;

@@ -95,7 +95,7 @@ fn corrupt_files_are_typed_errors() {
     // Missing file is an i/o error, not a panic.
     assert!(matches!(
         Igmn::load("/nonexistent/dir/m.igmn"),
-        Err(IgmnError::Io(_))
+        Err(IgmnError::Io { .. })
     ));
 }
 

@@ -101,7 +101,7 @@ impl Component {
         let lam = self.true_mat();
         let (na, nb, no) = (a.len(), b.len(), o.len());
         let nm = na + nb;
-        let need = nm * nm + no * no + no + na + nb * nb + 3 * nb;
+        let need = nm * nm + no * no + no + na + 2 * nb * nb + 2 * nb;
         if buf.len() < need {
             buf.resize(need, 0.0);
         }
@@ -112,7 +112,7 @@ impl Component {
         let (pbb, rest) = rest.split_at_mut(nb * nb);
         let (t, rest) = rest.split_at_mut(nb);
         let (y, rest) = rest.split_at_mut(nb);
-        let scratch = &mut rest[..nb];
+        let scratch = &mut rest[..nb * nb];
         // P = precision of the marginal over M = A ∪ B (A first), the Schur complement of Λ_OO.
         let m_at = |k: usize| if k < na { a[k] } else { b[k - na] };
         for r in 0..nm {

@@ -146,6 +146,76 @@ impl Component {
         }
     }
 
+    /// A component from an explicit Gaussian (insertion, merging, absorbing): the covariance
+    /// must be symmetric to 1e-9 relative (it is then symmetrised exactly) and positive
+    /// definite; sp ≥ 1 and age ≥ 1. The fast engine stores its inverse, with log|C| and the
+    /// condition estimate derived from Λ exactly as the loader derives them.
+    pub fn from_gaussian(
+        id: u64,
+        mean: &[f64],
+        cov: &[f64],
+        sp: f64,
+        age: u64,
+        engine: Engine,
+    ) -> crate::error::Result<Self> {
+        use crate::error::{IgmnError, check_vector};
+        let d = mean.len();
+        check_vector(mean, d)?;
+        check_vector(cov, d * d)?;
+        if !(sp >= 1.0 && sp.is_finite()) {
+            return Err(IgmnError::InvalidParameter {
+                name: "sp",
+                value: sp,
+                reason: "a component's sp must be finite and at least 1 (a created component \
+                         starts at 1, which keeps every learning rate ω at most ½)",
+            });
+        }
+        if age == 0 {
+            return Err(IgmnError::InvalidParameter {
+                name: "age",
+                value: 0.0,
+                reason: "a component's age is at least 1",
+            });
+        }
+        let not_pd = |why: &str| IgmnError::NotPositiveDefinite {
+            what: format!("a component's covariance ({why})"),
+        };
+        for i in 0..d {
+            for j in i + 1..d {
+                let (a, b) = (cov[i * d + j], cov[j * d + i]);
+                if (a - b).abs() > 1e-9 * a.abs().max(b.abs()) {
+                    return Err(not_pd("not symmetric"));
+                }
+            }
+        }
+        let mut c = cov.to_vec();
+        crate::gaussian::symmetrise(&mut c, d);
+        let mut l = c.clone();
+        if !linalg::cholesky_in_place(&mut l, d) {
+            return Err(not_pd("its Cholesky factorisation fails"));
+        }
+        let mut comp = Component {
+            id,
+            mean: mean.to_vec(),
+            mat: c,
+            log_det: linalg::chol_logdet(&l, d),
+            sp,
+            age,
+            since_refresh: 0,
+            cond: 1.0,
+            silenced: false,
+            pending: None,
+            pending_v: Vec::new(),
+        };
+        if engine == Engine::Fast {
+            linalg::chol_inverse(&l, d, &mut comp.mat);
+            if comp.refresh().is_none() || !comp.log_det.is_finite() {
+                return Err(not_pd("its inverse does not factor"));
+            }
+        }
+        Ok(comp)
+    }
+
     /// The matrix with any pending update applied (borrowed when nothing is pending).
     pub fn true_mat(&self) -> std::borrow::Cow<'_, [f64]> {
         match &self.pending {

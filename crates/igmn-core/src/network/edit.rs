@@ -1,14 +1,27 @@
-//! Editing a network's components: insert, remove, clear.
+//! Editing a network's components: insert, remove, clear, merge, absorb another network, and
+//! transform a region by an affine map (docs/algorithm.md §6). Every operation validates
+//! first and changes the network only when it cannot fail any more.
 
 use super::Igmn;
 use crate::component::Component;
 use crate::config::Engine;
 use crate::error::{IgmnError, Result, check_vector};
+use crate::gaussian::{Gaussian, symmetrise};
 use crate::linalg;
 
+/// How [`Igmn::absorb`] brings another network's components in.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Absorb {
+    /// Every component is inserted as it is (with a new id).
+    Insert,
+    /// Each incoming component is merged (moment matching, n = sp) into the nearest existing
+    /// one when their Bhattacharyya distance is at most the given value, else inserted.
+    MergeWithin(f64),
+}
+
 impl Igmn {
-    /// Inserts a component with the given mean, covariance (row-major D × D, SPD), sp and age;
-    /// returns its id. For mapping (moving components between models) and merging.
+    /// Inserts a component with the given mean, covariance (row-major D × D, symmetric positive
+    /// definite), sp (≥ 1) and age (≥ 1); returns its id. For mapping and merging.
     pub fn insert_component(
         &mut self,
         mean: &[f64],
@@ -19,71 +32,280 @@ impl Igmn {
         let d = self.dim();
         check_vector(mean, d)?;
         check_vector(cov, d * d)?;
-        if !(sp >= 1.0 && sp.is_finite()) {
-            return Err(IgmnError::InvalidParameter {
-                name: "sp",
-                value: sp,
-                reason: "a component's sp must be finite and at least 1 (a created component starts at 1, which keeps every learning rate ω at most ½)",
-            });
-        }
-        if age == 0 {
-            return Err(IgmnError::InvalidParameter {
-                name: "age",
-                value: 0.0,
-                reason: "a component's age is at least 1",
-            });
-        }
-        let not_pd = || IgmnError::NotPositiveDefinite {
-            what: "an inserted component's covariance".into(),
-        };
-        if !linalg::is_spd(cov, d) {
-            return Err(not_pd());
-        }
-        let mut l = cov.to_vec();
-        linalg::cholesky_in_place(&mut l, d);
-        let log_det = linalg::chol_logdet(&l, d);
-        let mat = match self.engine() {
-            Engine::Naive => cov.to_vec(),
-            Engine::Fast => {
-                let mut inv = vec![0.0; d * d];
-                linalg::chol_inverse(&l, d, &mut inv);
-                if !linalg::is_spd(&inv, d) {
-                    return Err(not_pd());
-                }
-                inv
-            }
-        };
-        let id = self.next_id;
+        let comp = Component::from_gaussian(self.next_id, mean, cov, sp, age, self.engine())?;
         self.next_id += 1;
-        self.comps.push(Component {
-            id,
-            mean: mean.to_vec(),
-            mat,
-            log_det,
-            sp,
-            age,
-            since_refresh: 0,
-            cond: 1.0,
-            silenced: false,
-            pending: None,
-            pending_v: Vec::new(),
-        });
-        Ok(id)
+        self.comps.push(comp);
+        self.touch();
+        Ok(self.next_id - 1)
     }
 
     /// Removes the component with id `id`.
     pub fn remove_component(&mut self, id: u64) -> Result<()> {
-        let pos = self
-            .comps
-            .iter()
-            .position(|c| c.id == id)
-            .ok_or(IgmnError::UnknownComponent(id))?;
+        let pos = self.position(id)?;
         self.comps.remove(pos);
+        self.touch();
         Ok(())
     }
 
     /// Removes every component (the configuration and the id counter stay).
     pub fn clear(&mut self) {
         self.comps.clear();
+        self.touch();
+    }
+
+    pub(crate) fn position(&self, id: u64) -> Result<usize> {
+        self.comps
+            .iter()
+            .position(|c| c.id == id)
+            .ok_or(IgmnError::UnknownComponent(id))
+    }
+
+    /// Merges component `b` into component `a` by moment matching with n = sp
+    /// ([`Gaussian::merge`]): `a` keeps its id and place and takes the merged mean,
+    /// covariance, sp = sp_a + sp_b and age = max(age_a, age_b); `b` is removed. Returns `a`.
+    pub fn merge_components(&mut self, a: u64, b: u64) -> Result<u64> {
+        if a == b {
+            return Err(IgmnError::InvalidParameter {
+                name: "b",
+                value: b as f64,
+                reason: "a component cannot be merged with itself",
+            });
+        }
+        let (pa, pb) = (self.position(a)?, self.position(b)?);
+        let ga = self.component(a)?.gaussian();
+        let gb = self.component(b)?.gaussian();
+        let m = ga.merge(&gb)?;
+        let age = self.comps[pa].age.max(self.comps[pb].age);
+        let merged = Component::from_gaussian(a, &m.mean, &m.cov, m.weight, age, self.engine())?;
+        self.comps[pa] = merged;
+        self.comps.remove(pb);
+        self.touch();
+        Ok(a)
+    }
+
+    /// Brings in the components of `other` (a network over the same regions, e.g. a local map
+    /// into the global one): inserted, or merged into the nearest existing component
+    /// ([`Absorb::MergeWithin`]). Returns, per component of `other` in order, the id it now
+    /// lives under here. On error nothing changes.
+    pub fn absorb(&mut self, other: &Igmn, how: Absorb) -> Result<Vec<u64>> {
+        let same = self.cfg.regions().len() == other.cfg.regions().len()
+            && self
+                .cfg
+                .regions()
+                .iter()
+                .zip(other.cfg.regions())
+                .all(|(a, b)| a.dim() == b.dim());
+        if !same {
+            return Err(IgmnError::Incompatible(
+                "the two networks do not have regions of the same dimensions".into(),
+            ));
+        }
+        if let Absorb::MergeWithin(t) = how
+            && (t < 0.0 || t.is_nan())
+        {
+            return Err(IgmnError::InvalidParameter {
+                name: "merge distance",
+                value: t,
+                reason: "a Bhattacharyya distance is ≥ 0",
+            });
+        }
+        let engine = self.engine();
+        let mut comps = self.comps.clone();
+        let mut next_id = self.next_id;
+        let mut ids = Vec::with_capacity(other.len());
+        // Gaussians of the components, kept in step with `comps`.
+        let mut here: Vec<Gaussian> = self.components().map(|v| v.gaussian()).collect();
+        for v in other.components() {
+            let g = v.gaussian();
+            let target = match how {
+                Absorb::Insert => None,
+                Absorb::MergeWithin(t) => {
+                    let mut best: Option<(usize, f64)> = None;
+                    for (j, h) in here.iter().enumerate() {
+                        let dist = g.bhattacharyya(h)?;
+                        if dist <= t && best.is_none_or(|(_, b)| dist < b) {
+                            best = Some((j, dist));
+                        }
+                    }
+                    best.map(|(j, _)| j)
+                }
+            };
+            match target {
+                Some(j) => {
+                    let m = here[j].merge(&g)?;
+                    let age = comps[j].age.max(v.age());
+                    let id = comps[j].id;
+                    comps[j] =
+                        Component::from_gaussian(id, &m.mean, &m.cov, m.weight, age, engine)?;
+                    here[j] = m;
+                    ids.push(id);
+                }
+                None => {
+                    comps.push(Component::from_gaussian(
+                        next_id,
+                        &g.mean,
+                        &g.cov,
+                        g.weight,
+                        v.age(),
+                        engine,
+                    )?);
+                    here.push(g);
+                    ids.push(next_id);
+                    next_id += 1;
+                }
+            }
+        }
+        self.comps = comps;
+        self.next_id = next_id;
+        self.touch();
+        Ok(ids)
+    }
+
+    /// Applies the affine map x_r ← R·x_r + t to region `region` of every component:
+    /// μ_r ← Rμ_r + t, C ← TCTᵀ with T = I except R on the region's block (a rigid map is a
+    /// rotation R and a translation t: the pose correction of mapping). The precision becomes
+    /// T⁻ᵀΛT⁻¹ and log|C| grows by 2·ln|det R|, without re-factorising. `r` is row-major
+    /// D_r × D_r and must be invertible.
+    pub fn transform_region<R: super::RegionRef>(
+        &mut self,
+        region: R,
+        r: &[f64],
+        t: &[f64],
+    ) -> Result<()> {
+        let ids: Vec<u64> = self.comps.iter().map(|c| c.id).collect();
+        self.transform(region, r, t, &ids)
+    }
+
+    /// [`Igmn::transform_region`] for the one component `id`.
+    pub fn transform_component<R: super::RegionRef>(
+        &mut self,
+        id: u64,
+        region: R,
+        r: &[f64],
+        t: &[f64],
+    ) -> Result<()> {
+        self.position(id)?;
+        self.transform(region, r, t, &[id])
+    }
+
+    fn transform<R: super::RegionRef>(
+        &mut self,
+        region: R,
+        r: &[f64],
+        t: &[f64],
+        ids: &[u64],
+    ) -> Result<()> {
+        let k = region.resolve(&self.cfg)?;
+        let span = self.cfg.span_of(k);
+        let dr = span.len();
+        check_vector(r, dr * dr)?;
+        check_vector(t, dr)?;
+        let (r_inv, det) = linalg::lu_inverse(r, dr).ok_or(IgmnError::InvalidParameter {
+            name: "r",
+            value: 0.0,
+            reason: "the map's matrix must be invertible",
+        })?;
+        let d = self.dim();
+        let engine = self.engine();
+        let log_det_step = 2.0 * det.abs().ln();
+        // Growth bound of the condition number: κ(R)² ≤ (‖R‖_F ‖R⁻¹‖_F)², 1 for a rotation.
+        let fro = |m: &[f64]| m.iter().map(|v| v * v).sum::<f64>();
+        let orthogonal = (0..dr).all(|i| {
+            (0..dr).all(|j| {
+                let s: f64 = (0..dr).map(|q| r[q * dr + i] * r[q * dr + j]).sum();
+                (s - if i == j { 1.0 } else { 0.0 }).abs() < 1e-12
+            })
+        });
+        let growth = if orthogonal {
+            1.0
+        } else {
+            fro(r) * fro(&r_inv)
+        };
+        // Work on copies: every component is transformed or none is.
+        let mut out = Vec::with_capacity(ids.len());
+        for &id in ids {
+            let mut c = self.comps[self.position(id)?].clone();
+            c.materialize();
+            let mu: Vec<f64> = (0..dr)
+                .map(|i| {
+                    (0..dr)
+                        .map(|j| r[i * dr + j] * c.mean[span.start + j])
+                        .sum::<f64>()
+                        + t[i]
+                })
+                .collect();
+            c.mean[span.clone()].copy_from_slice(&mu);
+            // Fast: Λ' = SᵀΛS with S = T⁻¹ (R⁻¹ on the block); naive: C' = TCTᵀ.
+            let m = match engine {
+                Engine::Fast => &r_inv,
+                Engine::Naive => r,
+            };
+            let mat = &mut c.mat;
+            let mut seg = vec![0.0; dr];
+            match engine {
+                Engine::Fast => {
+                    // Columns: Λ[i, span] ← Λ[i, span]·R⁻¹; rows: Λ[span, j] ← R⁻ᵀ·Λ[span, j].
+                    for i in 0..d {
+                        for (b, s) in seg.iter_mut().enumerate() {
+                            *s = (0..dr)
+                                .map(|a| mat[i * d + span.start + a] * m[a * dr + b])
+                                .sum();
+                        }
+                        mat[i * d + span.start..i * d + span.end].copy_from_slice(&seg);
+                    }
+                    for j in 0..d {
+                        for (b, s) in seg.iter_mut().enumerate() {
+                            *s = (0..dr)
+                                .map(|a| m[a * dr + b] * mat[(span.start + a) * d + j])
+                                .sum();
+                        }
+                        for (b, s) in seg.iter().enumerate() {
+                            mat[(span.start + b) * d + j] = *s;
+                        }
+                    }
+                }
+                Engine::Naive => {
+                    // Rows: C[span, j] ← R·C[span, j]; columns: C[i, span] ← C[i, span]·Rᵀ.
+                    for j in 0..d {
+                        for (a, s) in seg.iter_mut().enumerate() {
+                            *s = (0..dr)
+                                .map(|b| m[a * dr + b] * mat[(span.start + b) * d + j])
+                                .sum();
+                        }
+                        for (a, s) in seg.iter().enumerate() {
+                            mat[(span.start + a) * d + j] = *s;
+                        }
+                    }
+                    for i in 0..d {
+                        for (a, s) in seg.iter_mut().enumerate() {
+                            *s = (0..dr)
+                                .map(|b| mat[i * d + span.start + b] * m[a * dr + b])
+                                .sum();
+                        }
+                        mat[i * d + span.start..i * d + span.end].copy_from_slice(&seg);
+                    }
+                }
+            }
+            symmetrise(mat, d);
+            c.log_det += log_det_step;
+            c.cond *= growth;
+            if c.mean.iter().chain(&c.mat).any(|v| !v.is_finite()) || !c.log_det.is_finite() {
+                return Err(IgmnError::Numerical(format!(
+                    "transforming component {id} gives non-finite values"
+                )));
+            }
+            if engine == Engine::Fast && c.cond > crate::component::fast::KAPPA_REFACTOR {
+                c.refresh().ok_or_else(|| {
+                    IgmnError::Numerical(format!("component {id} does not factor after the map"))
+                })?;
+            }
+            out.push(c);
+        }
+        for c in out {
+            let pos = self.position(c.id)?;
+            self.comps[pos] = c;
+        }
+        self.touch();
+        Ok(())
     }
 }

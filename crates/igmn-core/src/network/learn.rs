@@ -125,6 +125,7 @@ impl Igmn {
         let pd_violations = if update { self.update_all() } else { 0 };
         let removed = self.remove_spurious();
         self.stats.learned += 1;
+        self.touch();
         Ok(Learned {
             created,
             removed,

@@ -6,9 +6,12 @@
 
 mod edit;
 mod learn;
+mod prepared;
 mod query;
 mod view;
 
+pub use edit::Absorb;
+pub use prepared::RecallPlan;
 pub use view::{ComponentView, Estimate, Learned, Stats};
 
 use crate::component::Component;
@@ -61,6 +64,15 @@ pub struct Igmn {
     pub(crate) next_id: u64,
     pub(crate) stats: Stats,
     scratch: Scratch,
+    /// Identifies the model's current state, unique across all networks of the process (a
+    /// clone shares it until either changes).
+    pub(crate) generation: u64,
+}
+
+/// A number never handed out before in this process.
+fn fresh_generation() -> u64 {
+    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+    NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
 }
 
 impl PartialEq for Igmn {
@@ -86,6 +98,7 @@ impl Igmn {
             next_id: 0,
             stats: Stats::default(),
             scratch: Scratch::default(),
+            generation: fresh_generation(),
         }
     }
 
@@ -101,7 +114,13 @@ impl Igmn {
             next_id,
             stats,
             scratch: Scratch::default(),
+            generation: fresh_generation(),
         }
+    }
+
+    /// Marks a change of the model: plans prepared before it ([`RecallPlan`]) refuse to run.
+    pub(crate) fn touch(&mut self) {
+        self.generation = fresh_generation();
     }
 
     /// The validated configuration.
@@ -150,8 +169,10 @@ impl Igmn {
     pub fn components(&self) -> impl ExactSizeIterator<Item = ComponentView<'_>> + '_ {
         let total_sp = self.total_sp();
         let engine = self.engine();
+        let cfg = &self.cfg;
         self.comps.iter().map(move |comp| ComponentView {
             comp,
+            cfg,
             engine,
             total_sp,
         })
@@ -165,6 +186,7 @@ impl Igmn {
             .find(|c| c.id == id)
             .map(|comp| ComponentView {
                 comp,
+                cfg: &self.cfg,
                 engine: self.engine(),
                 total_sp,
             })

@@ -132,7 +132,7 @@ impl Igmn {
     }
 
     /// Resolves region lists into index sets (given A, target B, the rest O).
-    fn partition<R: RegionRef, T: RegionRef>(
+    pub(super) fn partition<R: RegionRef, T: RegionRef>(
         &self,
         given: &[R],
         target: &[T],

@@ -2,8 +2,11 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::RegionRef;
 use crate::component::Component;
-use crate::config::Engine;
+use crate::config::{CheckedConfig, Engine};
+use crate::error::Result;
+use crate::gaussian::Gaussian;
 
 /// Counters accumulated over the life of a network (persisted with it).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -69,6 +72,7 @@ impl Estimate {
 #[derive(Debug, Clone, Copy)]
 pub struct ComponentView<'a> {
     pub(super) comp: &'a Component,
+    pub(super) cfg: &'a CheckedConfig,
     pub(super) engine: Engine,
     pub(super) total_sp: f64,
 }
@@ -105,6 +109,48 @@ impl ComponentView<'_> {
     /// `true` if the component was silenced after a loss of positive definiteness.
     pub fn is_silenced(&self) -> bool {
         self.comp.silenced
+    }
+    /// The component as a detached weighted Gaussian (mean, covariance, weight sp), for
+    /// merging and distances across networks.
+    pub fn gaussian(&self) -> Gaussian {
+        Gaussian {
+            mean: self.comp.mean.clone(),
+            cov: self.covariance(),
+            weight: self.comp.sp,
+        }
+    }
+    /// Mean of one region, μ_j,r (e.g. μ_j,Q for the Q_max of reinforcement learning).
+    pub fn region_mean<R: RegionRef>(&self, region: R) -> Result<&[f64]> {
+        let span = self.cfg.span_of(region.resolve(self.cfg)?);
+        Ok(&self.comp.mean[span])
+    }
+    /// Covariance of one region, the diagonal block C_j,rr (row-major D_r × D_r).
+    pub fn region_covariance<R: RegionRef>(&self, region: R) -> Result<Vec<f64>> {
+        let span = self.cfg.span_of(region.resolve(self.cfg)?);
+        let d = self.comp.dim();
+        let cov = self.covariance();
+        let idx: Vec<usize> = span.collect();
+        let mut out = vec![0.0; idx.len() * idx.len()];
+        crate::linalg::gather(&cov, d, &idx, &idx, &mut out);
+        Ok(out)
+    }
+    /// Squared Mahalanobis distance (z − μ_j)ᵀ Λ_j (z − μ_j) of a full vector.
+    pub fn mahalanobis_sq(&self, z: &[f64]) -> Result<f64> {
+        let d = self.comp.dim();
+        crate::error::check_vector(z, d)?;
+        let lam = self.precision();
+        let e: Vec<f64> = z.iter().zip(&self.comp.mean).map(|(a, b)| a - b).collect();
+        let mut u = vec![0.0; d];
+        crate::linalg::sym_matvec(&lam, &e, &mut u);
+        Ok(crate::linalg::dot(&e, &u))
+    }
+    /// Bhattacharyya distance to another component (of this or another network).
+    pub fn bhattacharyya(&self, other: &ComponentView) -> Result<f64> {
+        self.gaussian().bhattacharyya(&other.gaussian())
+    }
+    /// KL(self ‖ other) to another component (call both ways for the two directions).
+    pub fn kl_divergence(&self, other: &ComponentView) -> Result<f64> {
+        self.gaussian().kl_divergence(&other.gaussian())
     }
     /// Prior p(j) = sp_j / Σ sp.
     pub fn prior(&self) -> f64 {
