@@ -269,7 +269,9 @@ pub fn recall(model: &str, data: &str, given: &[String], predict: &[String]) -> 
         let r = &net.config().regions()[net.region_index(p)?];
         plabels.extend(r.labels.iter().cloned());
     }
-    // Validates the region sets once (overlap, unknown) before any output.
+    // The recall is prepared once (the per-component algebra that does not depend on the row),
+    // which also validates the region sets (overlap, unknown, empty model) before any output.
+    let plan = net.prepare_recall(&given, &predict)?;
     let mut a = vec![0.0; gcols.len()];
     let mut w = stdout_writer();
     let mut head: Vec<String> = glabels.clone();
@@ -277,10 +279,8 @@ pub fn recall(model: &str, data: &str, given: &[String], predict: &[String]) -> 
     head.extend(plabels.iter().map(|l| format!("{l}_std")));
     w.write_record(&head).map_err(write_err)?;
     let flush_each = table.is_stdin();
-    let mut first = true;
     while table.next_row(&gcols, &mut a)? {
-        let est = net.recall(&given, &a, &predict)?;
-        first = false;
+        let est = plan.recall(&net, &a)?;
         let mut rec: Vec<String> = a.iter().map(|v| v.to_string()).collect();
         rec.extend(est.mean.iter().map(|v| v.to_string()));
         rec.extend(est.std_dev().iter().map(|v| v.to_string()));
@@ -288,13 +288,6 @@ pub fn recall(model: &str, data: &str, given: &[String], predict: &[String]) -> 
         if flush_each {
             w.flush().map_err(write_err)?;
         }
-    }
-    if first {
-        // No rows: still check the query is valid, so mistakes are not silent.
-        if net.is_empty() {
-            return Err(igmn_core::IgmnError::EmptyModel.into());
-        }
-        net.recall(&given, &vec![0.0; gcols.len()], &predict)?;
     }
     w.flush().map_err(write_err)?;
     Ok(())

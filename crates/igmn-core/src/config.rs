@@ -52,7 +52,7 @@ impl Region {
     }
 }
 
-/// When a data vector is "not explained" and a new component is created (ALGORITHM.md §2).
+/// When a data vector is "not explained" and a new component is created (docs/algorithm.md §2).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum Novelty {
     /// The paper's error-driven criterion: create when the largest normalised reconstruction
@@ -74,7 +74,7 @@ pub enum Novelty {
     },
 }
 
-/// Which covariance update to apply (ALGORITHM.md §2).
+/// Which covariance update to apply (docs/algorithm.md §2).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum UpdateForm {
     /// Exact weighted maximum-likelihood running covariance `(1−ω)C + ω(1−ω)eeᵀ` (default).
@@ -149,7 +149,7 @@ pub enum Reconstruction {
     /// z (the paper's cortical regions receive exactly this from the association region). Default:
     /// on data flows it creates far fewer components than `RecallOthers` (docs/ARCHITECTURE.md).
     PosteriorMean,
-    /// Each region recalled from all the others (ALGORITHM.md §2); with one region this is the
+    /// Each region recalled from all the others (docs/algorithm.md §2); with one region this is the
     /// posterior mean too.
     RecallOthers,
 }

@@ -11,7 +11,7 @@
 //! log-determinants and updates them by rank one (O(D²) per component and vector); the **naive**
 //! reference keeps covariances and factorises them every time (O(D³)). The default covariance
 //! update is the exact weighted maximum-likelihood estimator; the form printed in the paper is
-//! available as [`UpdateForm::Paper`] (see `ALGORITHM.md` for why they differ).
+//! available as [`UpdateForm::Paper`] (`docs/algorithm.md` derives both and says why they differ).
 //!
 //! ```
 //! use igmn_core::{Igmn, IgmnConfig, Region};

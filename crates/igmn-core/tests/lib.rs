@@ -1,4 +1,4 @@
-//! Integration tests of igmn-core: one test binary (see STYLE.md), one module per concern.
+//! Integration tests of igmn-core: one test binary (each binary costs link time), one module per concern.
 
 mod common;
 mod edges;

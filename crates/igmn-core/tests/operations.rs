@@ -244,6 +244,72 @@ fn a_prepared_plan_refuses_once_the_network_changed() {
     assert_eq!(plan.recall(&c2, &[0.0, 1.0]), Err(IgmnError::StalePlan));
 }
 
+/// The plan expands the quadratic form around the mean of the components: data far from the
+/// origin (a robot 10 km from its map origin, centimetre covariances) keep their accuracy.
+#[test]
+fn prepared_recall_is_accurate_far_from_the_origin() {
+    let s = random_stream(23, 5, 600, 4, false);
+    let off = 1e4;
+    let regions: Vec<Region> = vec![
+        Region::new(
+            "a",
+            s.regions
+                .iter()
+                .flat_map(|r| r.min.clone())
+                .take(3)
+                .map(|v| v + off)
+                .collect(),
+            s.regions
+                .iter()
+                .flat_map(|r| r.max.clone())
+                .take(3)
+                .map(|v| v + off)
+                .collect(),
+        ),
+        Region::new(
+            "b",
+            s.regions
+                .iter()
+                .flat_map(|r| r.min.clone())
+                .skip(3)
+                .collect(),
+            s.regions
+                .iter()
+                .flat_map(|r| r.max.clone())
+                .skip(3)
+                .collect(),
+        ),
+    ];
+    let rows: Vec<Vec<f64>> = s
+        .rows
+        .iter()
+        .map(|z| {
+            z.iter()
+                .enumerate()
+                .map(|(i, v)| if i < 3 { v + off } else { *v })
+                .collect()
+        })
+        .collect();
+    let net = learn_all(
+        IgmnConfig::new(regions)
+            .delta(0.05)
+            .novelty(Novelty::ChiSquare { beta: 0.1 }),
+        &rows,
+    );
+    let plan = net.prepare_recall(&["a"], &["b"]).unwrap();
+    for z in rows.iter().step_by(37) {
+        let want = net.recall(&["a"], &z[..3], &["b"]).unwrap();
+        let got = plan.recall(&net, &z[..3]).unwrap();
+        assert!(
+            close(&want.mean, &got.mean, 1e-9),
+            "{:?} vs {:?}",
+            want.mean,
+            got.mean
+        );
+        assert!(close(&want.posterior, &got.posterior, 1e-8));
+    }
+}
+
 /// What `learn` reports as most likely is what `most_likely` said before it (no creation),
 /// or the component it created when that one wins.
 #[test]

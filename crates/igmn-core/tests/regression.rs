@@ -106,7 +106,7 @@ fn long_stream_stays_positive_definite() {
     }
 }
 
-/// ALGORITHM.md's counterexample: D = 1, C = 1, ω = ½, e² = 5. The paper form would give
+/// The counterexample of docs/algorithm.md §2: D = 1, C = 1, ω = ½, e² = 5. The paper form would give
 /// C = −0.125; we report it (pd_violations) and keep the last positive-definite covariance.
 /// The exact form gives ½·1 + ¼·5 = 1.75.
 #[test]
@@ -137,7 +137,7 @@ fn paper_form_counterexample_is_reported() {
     }
 }
 
-/// On a 10-D blob stream with the settings of PERFORMANCE.md, the paper form loses positive
+/// On a 10-D blob stream with the reference benchmark settings, the paper form loses positive
 /// definiteness and we say so; the exact form never does.
 #[test]
 fn paper_form_violations_are_counted_on_real_streams() {
@@ -265,7 +265,7 @@ fn load_bench_stream(name: &str) -> (Vec<Vec<f64>>, Vec<f64>, Vec<f64>) {
     (parse(&s), r[0].clone(), r[1].clone())
 }
 
-/// PERFORMANCE.md: with χ² novelty β = 0.1, δ = 0.1, the paper form and every component updated
+/// The reference benchmark settings: with χ² novelty β = 0.1, δ = 0.1, the paper form and every component updated
 /// after a creation, the reference implementations end with K = 6, 6, 13 and 51. Ours does on
 /// the three low-dimensional streams as it is; on blobs64d it needs the two fidelity switches
 /// that imitate the C++ code's numerics (see docs/bench/core.md).

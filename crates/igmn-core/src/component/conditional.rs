@@ -45,7 +45,7 @@ impl Component {
     }
 
     /// Conditional of the target indices `b` given values `a_vals` at indices `a`, with the
-    /// indices `o` marginalised out (ALGORITHM.md §4). `a`, `b`, `o` partition 0..D.
+    /// indices `o` marginalised out (docs/algorithm.md §4). `a`, `b`, `o` partition 0..D.
     pub fn conditional(
         &self,
         engine: Engine,

@@ -175,7 +175,8 @@ impl Component {
         }
         // C' is positive definite in exact arithmetic (den > 0 was checked); rounding can
         // still leave it beyond what a double represents: floor its conditioning.
-        let Some((l, floored)) = floor_and_factor(&mut cov, d) else {
+        let mut l = Vec::new();
+        let Some(floored) = floor_and_factor(&mut cov, d, &mut l) else {
             effect.pd_violation = true;
             return effect;
         };
@@ -203,17 +204,18 @@ impl Component {
 
     /// Factorises Λ (flooring its conditioning if needed) and sets log|C|, `cond` and the
     /// refresh counter from it, exactly as the loader recomputes them. Returns whether the floor
-    /// changed Λ, or `None` if Λ does not factor even then.
+    /// changed Λ, or `None` if Λ does not factor even then. Allocates nothing (the factor goes
+    /// into a thread-local buffer).
     fn factor_precision(&mut self) -> Option<bool> {
         let d = self.dim();
-        let mut lam = std::mem::take(&mut self.mat);
-        let result = floor_and_factor(&mut lam, d);
-        self.mat = lam;
-        let (l, floored) = result?;
-        self.log_det = -linalg::chol_logdet(&l, d);
-        self.cond = 1.0 / min_pivot_ratio(&l, &self.mat, d);
-        self.since_refresh = 0;
-        Some(floored)
+        REFRESH_SCRATCH.with(|cell| {
+            let mut l = cell.borrow_mut();
+            let floored = floor_and_factor(&mut self.mat, d, &mut l)?;
+            self.log_det = -linalg::chol_logdet(&l, d);
+            self.cond = 1.0 / min_pivot_ratio(&l, &self.mat, d);
+            self.since_refresh = 0;
+            Some(floored)
+        })
     }
 
     /// [`Component::refresh`], and when even a ridge cannot make Λ factor (it holds non-finite
@@ -272,18 +274,19 @@ fn min_pivot_ratio(l: &[f64], a: &[f64], d: usize) -> f64 {
         .fold(1.0, f64::min)
 }
 
-/// Cholesky factor of the SPD matrix `m`, after raising its diagonal by a relative ridge
-/// (m_ii ← m_ii·(1 + τ), τ from [`PIVOT_FLOOR`] up by 10× a try) while the factorisation fails
-/// or a relative pivot falls below [`PIVOT_FLOOR`]. A relative ridge is invariant to the units
-/// of each dimension. Returns the factor and whether `m` was changed; `None` for a matrix with
-/// a non-positive or non-finite diagonal, or one no ridge up to 10¹⁰ makes factor.
-pub(crate) fn floor_and_factor(m: &mut [f64], d: usize) -> Option<(Vec<f64>, bool)> {
+/// Cholesky factor of the SPD matrix `m` into `l`, after raising its diagonal by a relative
+/// ridge (m_ii ← m_ii·(1 + τ), τ from [`PIVOT_FLOOR`] up by 10× a try) while the factorisation
+/// fails or a relative pivot falls below [`PIVOT_FLOOR`]. A relative ridge is invariant to the
+/// units of each dimension. Returns whether `m` was changed; `None` for a matrix with a
+/// non-positive or non-finite diagonal, or one no ridge up to 10¹⁰ makes factor.
+pub(crate) fn floor_and_factor(m: &mut [f64], d: usize, l: &mut Vec<f64>) -> Option<bool> {
     if (0..d).any(|i| !(m[i * d + i] > 0.0 && m[i * d + i].is_finite())) {
         return None;
     }
-    let mut l = m.to_vec();
-    if linalg::cholesky_in_place(&mut l, d) && min_pivot_ratio(&l, m, d) >= PIVOT_FLOOR {
-        return Some((l, false));
+    l.clear();
+    l.extend_from_slice(m);
+    if linalg::cholesky_in_place(l, d) && min_pivot_ratio(l, m, d) >= PIVOT_FLOOR {
+        return Some(false);
     }
     let mut tau = PIVOT_FLOOR;
     for _ in 0..20 {
@@ -291,8 +294,8 @@ pub(crate) fn floor_and_factor(m: &mut [f64], d: usize) -> Option<(Vec<f64>, boo
             m[i * d + i] *= 1.0 + tau;
         }
         l.copy_from_slice(m);
-        if linalg::cholesky_in_place(&mut l, d) && min_pivot_ratio(&l, m, d) >= PIVOT_FLOOR {
-            return Some((l, true));
+        if linalg::cholesky_in_place(l, d) && min_pivot_ratio(l, m, d) >= PIVOT_FLOOR {
+            return Some(true);
         }
         tau *= 10.0;
     }

@@ -187,7 +187,7 @@ impl Igmn {
             *ld = -0.5 * (d as f64 * LN_2PI + log_det + qq);
             if per_region && engine == Engine::Fast {
                 // Recall of region r from the others reuses u = Λe: with y = Λ_rr⁻¹ u_r,
-                // ẑ_r = z_r − y and d²(others) = d² − u_r·y (ALGORITHM.md §4 rearranged).
+                // ẑ_r = z_r − y and d²(others) = d² − u_r·y (docs/algorithm.md §2).
                 for (r, lm_r) in lm.iter_mut().enumerate().take(s) {
                     let span = cfg.span_of(r);
                     let dr = span.len();

@@ -1,8 +1,8 @@
 //! Prepared recall (docs/algorithm.md §4.2): for a fixed split into given regions A and target
 //! regions B, everything that does not depend on the query is computed once per component —
-//! the Cholesky factor of the marginal precision of A and its log-determinant, the conditional
-//! gain Λ_BB⁻¹Λ_BA and the conditional covariance — so that a query costs
-//! O(K·(|A|²/2 + |A|·|B|)) instead of O(K·D³).
+//! the marginal precision of A and its log-determinant, the conditional gain Λ_BB⁻¹Λ_BA and the
+//! conditional covariance — so that a query costs O(K·(|A|²/2 + |A|·|B|)) instead of O(K·D³),
+//! as long contiguous dot products (the quadratic form expanded around a common centre).
 
 use rayon::prelude::*;
 
@@ -21,13 +21,22 @@ pub struct RecallPlan {
     a: Vec<usize>,
     b: Vec<usize>,
     k: usize,
-    /// Per component, flattened: μ_A (na), μ_B (nb), Uᵀ with S = UᵀU the marginal precision
-    /// of A (na × na, upper, row-major), the gain G = Λ_BB⁻¹Λ_BA of the marginal over A ∪ B
-    /// (nb × na), the conditional covariance (nb × nb), and log p(j) − ½(na·ln 2π + log|C_AA|)
-    /// (−∞ for a silenced component).
-    mu_a: Vec<f64>,
-    mu_b: Vec<f64>,
-    u: Vec<f64>,
+    /// K rounded up to a multiple of 8: the stride of the component-minor arrays (padded
+    /// with zeros, so the kernels need no scalar tail).
+    kp: usize,
+    /// The origin the given values are taken relative to (the mean of the components' μ_A),
+    /// which keeps the expanded quadratic form below well conditioned.
+    centre: Vec<f64>,
+    /// Component-minor (entry `x` of component j at `x·K + j`, so that a query runs along the
+    /// components in contiguous, vectorisable loops), with a' = a − centre and μ' = μ_A − centre:
+    /// S = C_AA⁻¹ packed (upper triangle row by row, off-diagonal entries doubled), so that
+    /// (a' − μ')ᵀS(a' − μ') = ⟨S, a'a'ᵀ⟩ − 2·hᵀa' + c0 with h = Sμ' (na) and c0 = μ'ᵀSμ';
+    /// (`s_packed` holds S's rows followed by h's); the conditional mean μ_B − G(a' − μ') = m0 − G·a' with the gain G = P_BB⁻¹P_BA (nb × na)
+    /// and m0 = μ_B + Gμ' (nb); the conditional covariance (nb × nb); and
+    /// log p(j) − ½(na·ln 2π + log|C_AA|) (−∞ for a silenced component).
+    s_packed: Vec<f64>,
+    c0: Vec<f64>,
+    m0: Vec<f64>,
     gain: Vec<f64>,
     cond_cov: Vec<f64>,
     log_const: Vec<f64>,
@@ -51,6 +60,10 @@ impl Igmn {
         let k = self.comps.len();
         let engine = self.engine();
         let log_total = self.total_sp().ln();
+        let centre: Vec<f64> = a
+            .iter()
+            .map(|&i| self.comps.iter().map(|c| c.mean[i]).sum::<f64>() / k as f64)
+            .collect();
         let one = |j: usize| -> Option<PlanPart> {
             let c = &self.comps[j];
             let lam = c.precision(engine);
@@ -120,16 +133,24 @@ impl Igmn {
                 }
             }
             crate::gaussian::symmetrise(&mut smat, na);
-            if !linalg::cholesky_in_place(&mut smat, na) {
+            let mut l = smat.clone();
+            if !linalg::cholesky_in_place(&mut l, na) {
                 return None;
             }
-            // Store Uᵀ = Lᵀ (upper, row-major), so q = |Lᵀ e|² reads rows.
-            let mut u = vec![0.0; na * na];
+            let mu_c: Vec<f64> = a.iter().zip(&centre).map(|(&i, o)| c.mean[i] - o).collect();
+            let mut s_packed = Vec::with_capacity(na * (na + 1) / 2);
             for r in 0..na {
-                for s in r..na {
-                    u[r * na + s] = smat[s * na + r];
+                s_packed.push(smat[r * na + r]);
+                for s in r + 1..na {
+                    s_packed.push(2.0 * smat[r * na + s]);
                 }
             }
+            let mut h = vec![0.0; na];
+            linalg::sym_matvec(&smat, &mu_c, &mut h);
+            let c0 = linalg::dot(&mu_c, &h);
+            let m0: Vec<f64> = (0..nb)
+                .map(|r| c.mean[b[r]] + linalg::dot(&gain[r * na..(r + 1) * na], &mu_c))
+                .collect();
             // log|C_AA| = log|C_MM| + log|P_BB| (C_AA⁻¹ is the Schur complement of P_BB in P).
             let log_det_aa = log_det_mm + log_det_bb;
             let log_const = if c.silenced {
@@ -141,9 +162,10 @@ impl Igmn {
                 return None;
             }
             Some(PlanPart {
-                mu_a: a.iter().map(|&i| c.mean[i]).collect(),
-                mu_b: b.iter().map(|&i| c.mean[i]).collect(),
-                u,
+                s_packed,
+                h,
+                c0,
+                m0,
                 gain,
                 cond_cov,
                 log_const,
@@ -162,19 +184,37 @@ impl Igmn {
             a,
             b,
             k,
-            mu_a: Vec::with_capacity(k * na),
-            mu_b: Vec::with_capacity(k * nb),
-            u: Vec::with_capacity(k * na * na),
+            kp: k.next_multiple_of(8),
+            centre,
+            s_packed: Vec::new(),
+            c0: Vec::with_capacity(k),
+            m0: Vec::with_capacity(k * nb),
             gain: Vec::with_capacity(k * nb * na),
             cond_cov: Vec::with_capacity(k * nb * nb),
             log_const: Vec::with_capacity(k),
         };
-        for p in parts {
-            plan.mu_a.extend(p.mu_a);
-            plan.mu_b.extend(p.mu_b);
-            plan.u.extend(p.u);
-            plan.gain.extend(p.gain);
-            plan.cond_cov.extend(p.cond_cov);
+        // Transpose into the component-minor layout.
+        let np = na * (na + 1) / 2;
+        let kp = k.next_multiple_of(8);
+        let minor = |len: usize, get: &dyn Fn(&PlanPart) -> &[f64]| -> Vec<f64> {
+            let mut v = vec![0.0; len * kp];
+            for (j, p) in parts.iter().enumerate() {
+                for (x, val) in get(p).iter().enumerate() {
+                    v[x * kp + j] = *val;
+                }
+            }
+            v
+        };
+        // S's rows, then h's: one matrix–vector product gives ⟨S, a'a'ᵀ⟩ − 2hᵀa'.
+        let mut sh = minor(np, &|p| &p.s_packed);
+        sh.extend(minor(na, &|p| &p.h));
+        plan.s_packed = sh;
+        plan.m0 = minor(nb, &|p| &p.m0);
+        plan.gain = minor(nb * na, &|p| &p.gain);
+        plan.c0 = vec![0.0; kp];
+        for (j, p) in parts.iter().enumerate() {
+            plan.c0[j] = p.c0;
+            plan.cond_cov.extend_from_slice(&p.cond_cov);
             plan.log_const.push(p.log_const);
         }
         Ok(plan)
@@ -182,15 +222,46 @@ impl Igmn {
 }
 
 struct PlanPart {
-    mu_a: Vec<f64>,
-    mu_b: Vec<f64>,
-    u: Vec<f64>,
+    s_packed: Vec<f64>,
+    h: Vec<f64>,
+    c0: f64,
+    m0: Vec<f64>,
     gain: Vec<f64>,
     cond_cov: Vec<f64>,
     log_const: f64,
 }
 
-/// Per-query results before mixing: log weights and conditional means.
+/// `out_j += Σ_p m[p·k + j]·c_p` for every j < k (a multiple of 8), p ascending (a fixed
+/// order): blocks of 32 (then 8) components are accumulated in registers over all p — eight
+/// independent add chains, so the loop is bound by loads, not by add latency — and each entry
+/// of `m` is loaded once and `out` written once.
+fn gemv_minor(out: &mut [f64], m: &[f64], k: usize, c: &[f64]) {
+    debug_assert!(k.is_multiple_of(8));
+    let mut j0 = 0;
+    while j0 + 32 <= k {
+        block::<32>(out, m, k, c, j0);
+        j0 += 32;
+    }
+    while j0 < k {
+        block::<8>(out, m, k, c, j0);
+        j0 += 8;
+    }
+}
+
+#[inline(always)]
+fn block<const W: usize>(out: &mut [f64], m: &[f64], k: usize, c: &[f64], j0: usize) {
+    let mut acc = [0.0f64; W];
+    acc.copy_from_slice(&out[j0..j0 + W]);
+    for (p, &cp) in c.iter().enumerate() {
+        let row: &[f64; W] = m[p * k + j0..p * k + j0 + W].try_into().expect("W values");
+        for l in 0..W {
+            acc[l] += row[l] * cp;
+        }
+    }
+    out[j0..j0 + W].copy_from_slice(&acc);
+}
+
+/// Per-query results before mixing: log weights and conditional means (component-minor).
 struct Parts {
     log_w: Vec<f64>,
     means: Vec<f64>,
@@ -205,11 +276,12 @@ impl RecallPlan {
     pub fn target_len(&self) -> usize {
         self.b.len()
     }
-    /// Bytes the plan holds (K·(|A|² + |A|·|B| + |B|² + |A| + |B| + 1) doubles).
+    /// Bytes the plan holds (about K·(|A|²/2 + |A|·|B| + |B|² + |A| + |B|) doubles).
     pub fn size_bytes(&self) -> usize {
-        8 * (self.mu_a.len()
-            + self.mu_b.len()
-            + self.u.len()
+        8 * (self.centre.len()
+            + self.s_packed.len()
+            + self.c0.len()
+            + self.m0.len()
             + self.gain.len()
             + self.cond_cov.len()
             + self.log_const.len())
@@ -224,46 +296,44 @@ impl RecallPlan {
 
     fn parts(&self, values: &[f64], want_means: bool) -> Result<Parts> {
         let (na, nb, k) = (self.a.len(), self.b.len(), self.k);
-        let mut log_w = vec![f64::NEG_INFINITY; k];
-        let mut means = if want_means {
-            vec![0.0; k * nb]
-        } else {
-            Vec::new()
-        };
-        let mut e = vec![0.0; na];
-        for j in 0..k {
-            if self.log_const[j] == f64::NEG_INFINITY {
-                if want_means {
-                    means[j * nb..(j + 1) * nb].copy_from_slice(&self.mu_b[j * nb..(j + 1) * nb]);
-                }
-                continue;
-            }
-            for ((x, v), m) in e
-                .iter_mut()
-                .zip(values)
-                .zip(&self.mu_a[j * na..(j + 1) * na])
-            {
-                *x = v - m;
-            }
-            let u = &self.u[j * na * na..(j + 1) * na * na];
-            let mut q = 0.0;
-            for r in 0..na {
-                let t = linalg::dot(&u[r * na + r..(r + 1) * na], &e[r..]);
-                q += t * t;
-            }
-            log_w[j] = self.log_const[j] - 0.5 * q;
-            if want_means {
-                let g = &self.gain[j * nb * na..(j + 1) * nb * na];
-                for r in 0..nb {
-                    means[j * nb + r] =
-                        self.mu_b[j * nb + r] - linalg::dot(&g[r * na..(r + 1) * na], &e);
-                }
+        // a' = a − centre and its packed outer product a'a'ᵀ, shared by every component.
+        let ac: Vec<f64> = values
+            .iter()
+            .zip(&self.centre)
+            .map(|(v, o)| v - o)
+            .collect();
+        // quad_j = c0_j + ⟨S_j, a'a'ᵀ⟩ − 2·h_jᵀa': one product of the component-minor rows
+        // [S; h] with the coefficients [a'a'ᵀ packed; −2a'].
+        let mut coef = Vec::with_capacity(na * (na + 1) / 2 + na);
+        for r in 0..na {
+            for s in r..na {
+                coef.push(ac[r] * ac[s]);
             }
         }
+        coef.extend(ac.iter().map(|x| -2.0 * x));
+        let kp = self.kp;
+        let mut quad = self.c0.clone();
+        gemv_minor(&mut quad, &self.s_packed, kp, &coef);
+        // A quadratic form is ≥ 0; rounding of the expanded form can dip below.
+        let log_w: Vec<f64> = quad[..k]
+            .iter()
+            .zip(&self.log_const)
+            .map(|(q, c)| c - 0.5 * q.max(0.0))
+            .collect();
         if log_w.iter().any(|v| v.is_nan()) {
             return Err(IgmnError::Numerical(
                 "marginal likelihood is not a number".into(),
             ));
+        }
+        let mut means = Vec::new();
+        if want_means {
+            // m_j,r = m0_j,r − Σ_s G_j,rs a'_s, stored component-minor as well.
+            means = self.m0.clone();
+            let neg: Vec<f64> = ac.iter().map(|x| -x).collect();
+            for r in 0..nb {
+                let g = &self.gain[r * na * kp..(r + 1) * na * kp];
+                gemv_minor(&mut means[r * kp..(r + 1) * kp], g, kp, &neg);
+            }
         }
         Ok(Parts { log_w, means })
     }
@@ -313,10 +383,12 @@ impl RecallPlan {
         let parts = self.parts(values, true)?;
         let mut post = vec![0.0; self.k];
         posterior_from_log(&parts.log_w, &mut post);
+        let kp = self.kp;
+        let mj = |j: usize, r: usize| parts.means[r * kp + j];
         let mut mean = vec![0.0; nb];
         for (j, &p) in post.iter().enumerate() {
-            for (m, x) in mean.iter_mut().zip(&parts.means[j * nb..(j + 1) * nb]) {
-                *m += p * x;
+            for (r, m) in mean.iter_mut().enumerate() {
+                *m += p * mj(j, r);
             }
         }
         let mut cov = Vec::new();
@@ -326,12 +398,11 @@ impl RecallPlan {
                 if p == 0.0 {
                     continue;
                 }
-                let mj = &parts.means[j * nb..(j + 1) * nb];
                 let cc = &self.cond_cov[j * nb * nb..(j + 1) * nb * nb];
                 for r in 0..nb {
-                    let dr = mj[r] - mean[r];
+                    let dr = mj(j, r) - mean[r];
                     for s in 0..nb {
-                        cov[r * nb + s] += p * (cc[r * nb + s] + dr * (mj[s] - mean[s]));
+                        cov[r * nb + s] += p * (cc[r * nb + s] + dr * (mj(j, s) - mean[s]));
                     }
                 }
             }

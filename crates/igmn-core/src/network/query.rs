@@ -99,7 +99,7 @@ impl Igmn {
         Ok(log_sum_exp(&lj))
     }
 
-    /// Recall (ALGORITHM.md §4): estimates the `target` regions from the values of the `given`
+    /// Recall (docs/algorithm.md §4): estimates the `target` regions from the values of the `given`
     /// regions (concatenated in the order listed). Regions in neither list are marginalised out.
     pub fn recall<R: RegionRef, T: RegionRef>(
         &self,
