@@ -13,6 +13,12 @@
 //! update is the exact weighted maximum-likelihood estimator; the form printed in the paper is
 //! available as [`UpdateForm::Paper`] (`docs/algorithm.md` derives both and says why they differ).
 //!
+//! Beyond learning and recall, a network's components can be merged, absorbed from another
+//! network, moved by an affine map of one region (a pose correction), measured against each
+//! other (Mahalanobis, Bhattacharyya, KL), and a recall can be prepared once for a fixed split
+//! ([`Igmn::prepare_recall`]) when it is asked many times. `docs/algorithm.md` in the repository
+//! derives every equation and names the function and the test of each.
+//!
 //! ```
 //! use igmn_core::{Igmn, IgmnConfig, Region};
 //!

@@ -63,6 +63,20 @@ impl Igmn {
     /// Merges component `b` into component `a` by moment matching with n = sp
     /// ([`Gaussian::merge`]): `a` keeps its id and place and takes the merged mean,
     /// covariance, sp = sp_a + sp_b and age = max(age_a, age_b); `b` is removed. Returns `a`.
+    ///
+    /// ```
+    /// use igmn_core::{Igmn, IgmnConfig, Region};
+    ///
+    /// let mut map = Igmn::new(IgmnConfig::new(vec![Region::uniform("xy", 2, -5.0, 5.0)]))?;
+    /// let a = map.insert_component(&[0.0, 0.0], &[0.1, 0.0, 0.0, 0.1], 3.0, 1)?;
+    /// let b = map.insert_component(&[1.0, 0.0], &[0.1, 0.0, 0.0, 0.1], 1.0, 1)?;
+    /// map.merge_components(a, b)?;
+    /// let m = map.component(a)?;
+    /// assert_eq!((map.len(), m.sp()), (1, 4.0));
+    /// assert!((m.mean()[0] - 0.25).abs() < 1e-12);            // (3·0 + 1·1) / 4
+    /// assert!((m.covariance()[0] - (0.1 + 0.1875)).abs() < 1e-12); // + (3·1/16)·1²
+    /// # Ok::<(), igmn_core::IgmnError>(())
+    /// ```
     pub fn merge_components(&mut self, a: u64, b: u64) -> Result<u64> {
         if a == b {
             return Err(IgmnError::InvalidParameter {
@@ -166,6 +180,21 @@ impl Igmn {
     /// rotation R and a translation t: the pose correction of mapping). The precision becomes
     /// T⁻ᵀΛT⁻¹ and log|C| grows by 2·ln|det R|, without re-factorising. `r` is row-major
     /// D_r × D_r and must be invertible.
+    ///
+    /// ```
+    /// use igmn_core::{Igmn, IgmnConfig, Region};
+    ///
+    /// // A map component at (1, 0) elongated along x; the pose correction turns it by 90°
+    /// // about the origin and shifts it by (0, 2).
+    /// let mut map = Igmn::new(IgmnConfig::new(vec![Region::uniform("xy", 2, -5.0, 5.0)]))?;
+    /// map.insert_component(&[1.0, 0.0], &[0.5, 0.0, 0.0, 0.1], 2.0, 1)?;
+    /// map.transform_region("xy", &[0.0, -1.0, 1.0, 0.0], &[0.0, 2.0])?;
+    /// let c = map.components().next().unwrap();
+    /// assert!((c.mean()[0] - 0.0).abs() < 1e-12 && (c.mean()[1] - 3.0).abs() < 1e-12);
+    /// let cov = c.covariance();
+    /// assert!((cov[0] - 0.1).abs() < 1e-12 && (cov[3] - 0.5).abs() < 1e-12); // now along y
+    /// # Ok::<(), igmn_core::IgmnError>(())
+    /// ```
     pub fn transform_region<R: super::RegionRef>(
         &mut self,
         region: R,

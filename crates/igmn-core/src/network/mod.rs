@@ -6,6 +6,7 @@
 
 mod edit;
 mod learn;
+mod novelty;
 mod prepared;
 mod query;
 mod view;

@@ -46,6 +46,27 @@ impl Igmn {
     /// Prepares the recall of `target` from `given` (regions in neither are marginalised out)
     /// for the network as it is now: O(K·D³) once, then each [`RecallPlan::recall`] costs
     /// O(K·(|A|²/2 + |A|·|B|)). Gives the same estimates as [`Igmn::recall`] up to rounding.
+    ///
+    /// ```
+    /// use igmn_core::{Igmn, IgmnConfig, IgmnError, Region};
+    ///
+    /// let mut net = Igmn::new(IgmnConfig::new(vec![
+    ///     Region::uniform("state", 2, 0.0, 1.0),
+    ///     Region::uniform("q", 1, -1.0, 1.0),
+    /// ]))?;
+    /// for i in 0..200 {
+    ///     let s = (i % 20) as f64 / 20.0;
+    ///     net.learn(&[s, 1.0 - s, s - 0.5])?;
+    /// }
+    /// let plan = net.prepare_recall(&["state"], &["q"])?;
+    /// let fast = plan.recall(&net, &[0.25, 0.75])?;
+    /// let slow = net.recall(&["state"], &[0.25, 0.75], &["q"])?;
+    /// assert!((fast.mean[0] - slow.mean[0]).abs() < 1e-9);
+    /// // Once the network learns again, the plan refuses to answer for it.
+    /// net.learn(&[0.5, 0.5, 0.0])?;
+    /// assert_eq!(plan.recall(&net, &[0.25, 0.75]), Err(IgmnError::StalePlan));
+    /// # Ok::<(), IgmnError>(())
+    /// ```
     pub fn prepare_recall<R: RegionRef, T: RegionRef>(
         &self,
         given: &[R],
