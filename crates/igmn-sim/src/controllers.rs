@@ -24,6 +24,11 @@ pub struct WallFollower {
     pub k_angle: f64,
     /// Wheel base of the robot (m).
     pub wheel_base: f64,
+    /// Bearing (rad, from the heading, positive) at which the −50° sonar's cone meets a wall
+    /// parallel to the robot: the cone edge nearest the perpendicular, 50° + the cone's
+    /// half-angle (65° for the ±15° Pioneer cones). The wall's distance is estimated as
+    /// reading × sin(this).
+    pub diag_bearing: f64,
 }
 
 impl WallFollower {
@@ -37,6 +42,7 @@ impl WallFollower {
             k_dist: 1.2,
             k_angle: 1.5,
             wheel_base: 0.33,
+            diag_bearing: 65f64.to_radians(),
         }
     }
 
@@ -46,16 +52,16 @@ impl WallFollower {
         let front_right = s[5];
         let right = s[7];
         let diag = s[6];
-        let sin50 = 50f64.to_radians().sin();
+        let sin_diag = self.diag_bearing.sin();
         let (v, w) = if front < self.front_stop || front_right < 0.75 * self.front_stop {
             // Something ahead: slow down and turn left on the spot-ish.
             (0.1 * self.speed, 1.0)
-        } else if right > self.lost && diag * sin50 > self.lost {
+        } else if right > self.lost && diag * sin_diag > self.lost {
             // The wall ended on the right: curve round its end.
             (self.speed, -self.speed / (self.distance + 0.2))
         } else {
-            let r = right.min(diag * sin50);
-            let w = self.k_dist * (self.distance - r) + self.k_angle * (right - diag * sin50);
+            let r = right.min(diag * sin_diag);
+            let w = self.k_dist * (self.distance - r) + self.k_angle * (right - diag * sin_diag);
             (self.speed, w.clamp(-1.0, 1.0))
         };
         let h = 0.5 * self.wheel_base * w;

@@ -188,6 +188,101 @@ impl Ray {
     }
 }
 
+/// A planar sector: the points seen from `origin` at bearings between `lo` and `hi` (rad,
+/// absolute, lo < hi, hi − lo < π). A sonar beam is one.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sector {
+    /// Apex.
+    pub origin: Vec2,
+    /// Unit vector of the clockwise edge (bearing `lo`).
+    pub right: Vec2,
+    /// Unit vector of the counter-clockwise edge (bearing `hi`).
+    pub left: Vec2,
+    /// Unit vector of the bisector.
+    pub mid: Vec2,
+    /// cos of the half-angle.
+    pub cos_half: f64,
+}
+
+impl Sector {
+    /// The sector from `origin` between bearings `lo` and `hi` (hi − lo must lie in (0, π)).
+    pub fn new(origin: Vec2, lo: f64, hi: f64) -> Self {
+        Sector {
+            origin,
+            right: Vec2::from_angle(lo),
+            left: Vec2::from_angle(hi),
+            mid: Vec2::from_angle(0.5 * (lo + hi)),
+            cos_half: (0.5 * (hi - lo)).cos(),
+        }
+    }
+
+    /// `true` if the direction `v` (from the apex) lies inside the sector.
+    pub fn contains_dir(&self, v: Vec2) -> bool {
+        self.right.cross(v) >= 0.0 && v.cross(self.left) >= 0.0
+    }
+
+    /// Distance from the apex to the nearest point of the segment inside the sector, if any
+    /// (exact: the part of the segment inside the sector is one interval of it, and the distance
+    /// along a line is convex, so the nearest point is the foot of the perpendicular clamped to
+    /// that interval).
+    pub fn nearest_on_segment(&self, s: &Segment) -> Option<f64> {
+        let a = s.a.minus(self.origin);
+        let e = s.b.minus(s.a);
+        // Inside ⇔ cross(right, a + t·e) ≥ 0 and cross(a + t·e, left) ≥ 0, both linear in t.
+        let (mut t0, mut t1) = (0.0f64, 1.0f64);
+        for (c, d) in [
+            (self.right.cross(a), self.right.cross(e)),
+            (a.cross(self.left), e.cross(self.left)),
+        ] {
+            // c + t·d ≥ 0.
+            if d == 0.0 {
+                if c < 0.0 {
+                    return None;
+                }
+            } else if d > 0.0 {
+                t0 = t0.max(-c / d);
+            } else {
+                t1 = t1.min(-c / d);
+            }
+        }
+        if t0 > t1 {
+            return None;
+        }
+        let ee = e.dot(e);
+        let t = if ee > 0.0 {
+            (-a.dot(e) / ee).clamp(t0, t1)
+        } else {
+            t0
+        };
+        Some(a.plus(e.scale(t)).norm())
+    }
+
+    /// Distance from the apex to the nearest point of the disk inside the sector, if any: the
+    /// disk's nearest point when its centre's bearing is inside, else the nearer entry point of
+    /// the two edges (the intersection of two convex sets is nearest on its boundary).
+    pub fn nearest_on_circle(&self, c: &Circle) -> Option<f64> {
+        let m = c.c.minus(self.origin);
+        let dist = m.norm();
+        if dist <= c.r {
+            return Some(0.0);
+        }
+        if self.contains_dir(m) {
+            return Some(dist - c.r);
+        }
+        let edge = |dir: Vec2| {
+            Ray {
+                origin: self.origin,
+                dir,
+            }
+            .hit_circle(c)
+        };
+        match (edge(self.right), edge(self.left)) {
+            (Some(x), Some(y)) => Some(x.min(y)),
+            (x, y) => x.or(y),
+        }
+    }
+}
+
 /// An oriented rectangle (the robot's body).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Rect {

@@ -61,12 +61,42 @@ pub struct RobotParams {
     pub odo_dist_sigma: f64,
     /// Odometry: standard deviation of the relative error of each step's turn.
     pub odo_turn_sigma: f64,
-    /// Odometry: heading drift (rad) per metre travelled, standard deviation.
+    /// Odometry: heading random walk, standard deviation in rad per √m travelled (a step of
+    /// d metres adds σ·√d·N(0, 1), so the variance grows with the distance, whatever the step).
     pub odo_drift_sigma: f64,
+    /// Odometry, systematic: standard deviation of each wheel's effective-diameter error
+    /// (relative), drawn once per robot from its seed. Unequal wheels make dead reckoning curve
+    /// on a straight path (Borenstein & Feng's E_d).
+    #[serde(default)]
+    pub odo_wheel_sigma: f64,
+    /// Odometry, systematic: standard deviation of the relative error of the wheel base the
+    /// odometry assumes, drawn once per robot. It scales every odometric turn (Borenstein &
+    /// Feng's E_b).
+    #[serde(default)]
+    pub odo_base_sigma: f64,
+}
+
+/// The systematic odometry errors of one robot (relative): the effective radii of the left and
+/// right wheels are (1 + left) and (1 + right) times what the odometry assumes, and the
+/// odometry's wheel base is (1 + base) times the true one.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct OdometryErrors {
+    /// Left wheel.
+    pub left: f64,
+    /// Right wheel.
+    pub right: f64,
+    /// Wheel base.
+    pub base: f64,
 }
 
 impl RobotParams {
-    /// A Pioneer 3-DX: 44.5 × 39.3 cm, wheel base 33 cm, 1.2 m/s; realistic odometry slip.
+    /// A Pioneer 3-DX: 44.5 × 39.3 cm, wheel base 33 cm, 1.2 m/s; odometry as before
+    /// calibration: per-step slip (2 % of distance, 5 % of turn, 0.01 rad/√m of heading drift)
+    /// and systematic wheel errors of 0.1 % per wheel and 1 % on the wheel base (standard
+    /// deviations, drawn per robot). These are the orders of magnitude Borenstein & Feng's
+    /// UMBmark (1996) reports for uncalibrated differential-drive platforms (E_d within a few
+    /// tenths of a percent, E_b around one percent); `docs/bench/sim.md` gives the drift they
+    /// produce over the mapping loop.
     pub fn pioneer() -> Self {
         RobotParams {
             length: 0.445,
@@ -76,10 +106,22 @@ impl RobotParams {
             odo_dist_sigma: 0.02,
             odo_turn_sigma: 0.05,
             odo_drift_sigma: 0.01,
+            odo_wheel_sigma: 0.001,
+            odo_base_sigma: 0.01,
         }
     }
-    /// The same robot with perfect odometry.
+    /// The same robot with perfect odometry (no random and no systematic error).
     pub fn without_odometry_noise(mut self) -> Self {
+        self.odo_dist_sigma = 0.0;
+        self.odo_turn_sigma = 0.0;
+        self.odo_drift_sigma = 0.0;
+        self.odo_wheel_sigma = 0.0;
+        self.odo_base_sigma = 0.0;
+        self
+    }
+
+    /// The same robot with only the systematic odometry errors (no per-step randomness).
+    pub fn systematic_odometry_only(mut self) -> Self {
         self.odo_dist_sigma = 0.0;
         self.odo_turn_sigma = 0.0;
         self.odo_drift_sigma = 0.0;
@@ -107,6 +149,8 @@ pub struct Robot {
     pub odom: Pose,
     /// Last applied wheel speeds (left, right), m/s.
     pub wheels: (f64, f64),
+    /// This robot's systematic odometry errors (drawn from its seed).
+    pub odo_errors: OdometryErrors,
     noise: Noise,
 }
 
@@ -116,13 +160,21 @@ const SUB_STEP_DIST: f64 = 0.02;
 const SUB_STEP_TURN: f64 = 0.02;
 
 impl Robot {
-    /// A robot at `pose` (odometry starts there too), with odometry noise seeded by `seed`.
+    /// A robot at `pose` (odometry starts there too), with odometry noise seeded by `seed`:
+    /// the systematic errors are drawn first, from their own stream, then the per-step noise.
     pub fn new(params: RobotParams, pose: Pose, seed: u64) -> Self {
+        let mut sys = Noise::new(seed ^ 0x0D0_E77A_u64);
+        let odo_errors = OdometryErrors {
+            left: params.odo_wheel_sigma * sys.normal(),
+            right: params.odo_wheel_sigma * sys.normal(),
+            base: params.odo_base_sigma * sys.normal(),
+        };
         Robot {
             params,
             pose,
             odom: pose,
             wheels: (0.0, 0.0),
+            odo_errors,
             noise: Noise::new(seed),
         }
     }
@@ -179,13 +231,20 @@ impl Robot {
             }
             self.pose = next;
         }
-        // Odometry: the wheels' motion with multiplicative slip and a heading drift.
+        // Odometry: the wheels' motion as the encoders measure it (each wheel's effective
+        // radius off by its systematic error, the turn divided by the odometry's wheel base),
+        // then multiplicative slip and a heading drift.
         let p = &self.params;
-        let (mut dd, mut dt2) = (d, dth);
+        let er = &self.odo_errors;
+        let (ml, mr) = (vl * dt * (1.0 + er.left), vr * dt * (1.0 + er.right));
+        let (mut dd, mut dt2) = (
+            0.5 * (ml + mr),
+            (mr - ml) / (p.wheel_base * (1.0 + er.base)),
+        );
         if p.odo_dist_sigma > 0.0 || p.odo_turn_sigma > 0.0 || p.odo_drift_sigma > 0.0 {
             dd *= 1.0 + p.odo_dist_sigma * self.noise.normal();
             dt2 = dt2 * (1.0 + p.odo_turn_sigma * self.noise.normal())
-                + p.odo_drift_sigma * d.abs() * self.noise.normal();
+                + p.odo_drift_sigma * d.abs().sqrt() * self.noise.normal();
         }
         self.odom = self.odom.arc(dd, dt2);
         Ok(StepInfo {

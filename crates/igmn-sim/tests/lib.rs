@@ -3,3 +3,4 @@
 mod physics;
 mod robot;
 mod sensing;
+mod sonar_cones;

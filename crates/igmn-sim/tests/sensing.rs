@@ -40,8 +40,9 @@ fn sonar_reads_a_wall_ahead_and_noise_is_seeded() {
     let sonar = SonarArray::pioneer();
     let pose = Pose::new(0.0, 0.0, 0.0);
     let exact = sonar.scan(&w, &pose, &[], None);
-    // ±10° sonars, 0.18 m out on the ring: the nearest ray of the cone is the one at 2.5°.
-    let want = (2.0 - 0.18 * 10f64.to_radians().cos()) / (10f64 - 7.5).to_radians().cos();
+    // ±10° sonars, 0.18 m out on the ring: their ±15° cones contain the perpendicular to the
+    // wall, so the nearest echo is the foot of the perpendicular.
+    let want = 2.0 - 0.18 * 10f64.to_radians().cos();
     assert!((exact[3] - want).abs() < 1e-9, "{} vs {want}", exact[3]);
     assert_eq!(exact[3], exact[4]);
     let a = sonar.scan(&w, &pose, &[], Some(&mut Noise::new(3)));
