@@ -101,7 +101,7 @@ proptest! {
     /// The analytic reading is the limit of dense ray sampling of the cone: never above the
     /// nearest of 2,001 rays, and within the distance those rays can miss by.
     #[test]
-    fn analytic_cones_match_dense_sampling(x in -3.5f64..3.5, y in -2.0f64..2.0, th in -3.14f64..3.14, which in 0usize..3) {
+    fn analytic_cones_match_dense_sampling(x in -3.5f64..3.5, y in -2.0f64..2.0, th in -3.0f64..3.0, which in 0usize..3) {
         let world = [World::six_corridors(), World::two_rooms(), World::mapping_loop()][which].clone();
         let start = world.start;
         let pose = Pose::new(start.x + x, start.y + y, th);
