@@ -7,9 +7,28 @@ use std::fmt::Write as _;
 use std::time::Instant;
 
 use igmn_sim::{
-    Environment, Laser, Noise, Pendulum, PendulumParams, Pose, Soccer, SoccerParams, SonarArray,
-    World,
+    Environment, LapSettings, Laser, Noise, Pendulum, PendulumParams, Pose, Ray, RobotParams,
+    Soccer, SoccerParams, SonarArray, Vec2, World, record_lap,
 };
+
+/// The first pass's sonar, kept for the comparison: five rays over ±7.5° per beam.
+fn sampled_scan(world: &World, pose: &Pose, sonar: &SonarArray, out: &mut Vec<f64>) {
+    out.clear();
+    let half = 7.5f64.to_radians();
+    for &a in &sonar.angles {
+        let origin = pose.transform(Vec2::from_angle(a).scale(sonar.mount_radius));
+        let mut best = sonar.max_range;
+        for k in 0..5 {
+            let off = half * (2.0 * k as f64 / 4.0 - 1.0);
+            best = best.min(world.cast(
+                &Ray::new(origin, pose.theta + a + off),
+                sonar.max_range,
+                &[],
+            ));
+        }
+        out.push(best.clamp(sonar.min_range, sonar.max_range));
+    }
+}
 
 fn per_call(mut f: impl FnMut(usize), budget: f64) -> f64 {
     let mut n = 1usize;
@@ -24,6 +43,11 @@ fn per_call(mut f: impl FnMut(usize), budget: f64) -> f64 {
         }
         n *= 2;
     }
+}
+
+fn route_length(w: &World) -> f64 {
+    let r = &w.route;
+    (0..r.len()).map(|i| r[i].dist(r[(i + 1) % r.len()])).sum()
 }
 
 fn fmt(s: f64) -> String {
@@ -53,6 +77,15 @@ fn main() {
     let mut buf = Vec::new();
     let t_sonar = per_call(
         |i| sonar.scan_into(&corridors, &poses[i % 8], &[], Some(&mut noise), &mut buf),
+        budget,
+    );
+    let t_sampled = per_call(
+        |i| sampled_scan(&corridors, &poses[i % 8], &sonar, &mut buf),
+        budget,
+    );
+    let specular = SonarArray::pioneer().with_specular(30f64.to_radians());
+    let t_specular = per_call(
+        |i| specular.scan_into(&corridors, &poses[i % 8], &[], Some(&mut noise), &mut buf),
         budget,
     );
     let t_laser = per_call(
@@ -95,10 +128,22 @@ fn main() {
     );
     let _ = writeln!(
         md,
-        "| sonar scan (8 beams × 5 rays, six-corridor world, {} walls) | {} | {:.0}× at 10 Hz |",
+        "| sonar scan (8 exact ±15° cones, six-corridor world, {} walls) | {} | {:.0}× at 10 Hz |",
         corridors.walls.len(),
         fmt(t_sonar),
         0.1 / t_sonar
+    );
+    let _ = writeln!(
+        md,
+        "| sonar scan with specular walls (limit 30°) | {} | {:.0}× at 10 Hz |",
+        fmt(t_specular),
+        0.1 / t_specular
+    );
+    let _ = writeln!(
+        md,
+        "| the first pass's sonar scan (8 beams × 5 sampled rays over ±7.5°), for comparison | {} | {:.0}× at 10 Hz |",
+        fmt(t_sampled),
+        0.1 / t_sampled
     );
     let _ = writeln!(
         md,
@@ -119,6 +164,138 @@ fn main() {
         fmt(t_soc),
         0.05 / t_soc
     );
+    let _ = writeln!(
+        md,
+        "\nThe exact cone costs {:.2}× the first pass's five sampled rays per scan (same run).\n",
+        t_sonar / t_sampled
+    );
+
+    // ---- Odometry drift over one loop of the mapping world.
+    let _ = writeln!(
+        md,
+        "## Odometry drift over one loop of the mapping world\n\nThe waypoint follower drives one \
+         loop (about {:.0} m) at 0.5 m/s, 10 Hz; error of the dead-reckoning pose against the true \
+         pose at the end of the loop, over 10 odometry seeds (each seed draws the robot's \
+         systematic errors and its per-step noise). Defaults: wheel radii off by N(0, 0.05 %) each, \
+         wheel base by N(0, 1 %); per step 2 % of distance, 5 % of turn, 0.01 rad/√m heading \
+         walk.\n",
+        route_length(&mapping)
+    );
+    let _ = writeln!(
+        md,
+        "| odometry model | heading error, mean (max) | position error, mean (max) |\n|---|---:|---:|"
+    );
+    let models = [
+        (
+            "Pioneer default (systematic + random)",
+            RobotParams::pioneer(),
+        ),
+        (
+            "systematic only",
+            RobotParams::pioneer().systematic_odometry_only(),
+        ),
+        ("random only", {
+            let mut p = RobotParams::pioneer();
+            p.odo_wheel_sigma = 0.0;
+            p.odo_base_sigma = 0.0;
+            p
+        }),
+        (
+            "perfect odometry",
+            RobotParams::pioneer().without_odometry_noise(),
+        ),
+    ];
+    for (name, params) in models {
+        let (mut hs, mut ps) = (Vec::new(), Vec::new());
+        for seed in 0..10 {
+            let mut set = LapSettings::waypoints();
+            set.laser = false;
+            set.robot = params;
+            set.odometry_seed = seed;
+            let lap = record_lap(&mapping, &set).unwrap();
+            let last = lap.trace.rows.last().unwrap();
+            let dth = (last.odom.theta - last.pose.theta)
+                .sin()
+                .atan2((last.odom.theta - last.pose.theta).cos());
+            hs.push(dth.abs().to_degrees());
+            ps.push(last.odom.pos().dist(last.pose.pos()));
+        }
+        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+        let max = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
+        let _ = writeln!(
+            md,
+            "| {name} | {:.1}° ({:.1}°) | {:.2} m ({:.2} m) |",
+            mean(&hs),
+            max(&hs),
+            mean(&ps),
+            max(&ps)
+        );
+    }
+    // ---- UMBmark: a 4 m square, clockwise and counter-clockwise, systematic errors only.
+    let _ = writeln!(
+        md,
+        "\n**UMBmark square** (Borenstein & Feng): 4 m sides at 0.3 m/s, 90° turns on the spot, \
+         systematic errors only, 10 robots (seeds): distance between the odometry's and the true \
+         end point, mean (max)."
+    );
+    let open = World::new("open", Pose::default());
+    for (name, sign) in [("counter-clockwise", 1.0), ("clockwise", -1.0)] {
+        let mut errs = Vec::new();
+        for seed in 0..10 {
+            let p = RobotParams::pioneer().systematic_odometry_only();
+            let mut r = igmn_sim::Robot::new(p, Pose::default(), seed);
+            for _ in 0..4 {
+                for _ in 0..(4.0f64 / 0.03).round() as usize {
+                    r.step(&open, &[], 0.3, 0.3, 0.1).unwrap();
+                }
+                let turn_steps =
+                    (std::f64::consts::FRAC_PI_2 * p.wheel_base / 2.0 / 0.2 / 0.1).round() as usize;
+                let v = 0.2 * (std::f64::consts::FRAC_PI_2 * p.wheel_base / 2.0)
+                    / (0.2 * 0.1 * turn_steps as f64);
+                for _ in 0..turn_steps {
+                    r.step(&open, &[], -sign * v, sign * v, 0.1).unwrap();
+                }
+            }
+            errs.push(r.odom.pos().dist(r.pose.pos()));
+        }
+        let mean = errs.iter().sum::<f64>() / errs.len() as f64;
+        let max = errs.iter().copied().fold(0.0, f64::max);
+        let _ = writeln!(md, "{name}: {mean:.2} m ({max:.2} m).");
+    }
+    // ---- The soccer task's time scale.
+    let _ = writeln!(
+        md,
+        "\n## Soccer: the fastest episode\n\nThe scripted player on the true state \
+         (`ScriptedPlayer`: behind the ball, then through it to the goal) over 100 ball placements \
+         (`reset(seed)`, seeds 0–99), time until the ball hits the goal. The paper says the best \
+         possible episode takes about 60 s; the task's wheel-speed limit is set from this table.\n"
+    );
+    let _ = writeln!(
+        md,
+        "| wheel-speed limit | goals | mean time to goal | fastest | slowest |\n|---:|---:|---:|---:|---:|"
+    );
+    for v in [igmn_sim::SOCCER_WHEEL_SPEED, 0.5, 1.2] {
+        let mut g = Soccer::new(SoccerParams {
+            max_wheel_speed: v,
+            ..SoccerParams::default()
+        });
+        let t: Vec<f64> = (0..100)
+            .filter_map(|s| igmn_sim::ScriptedPlayer::time_to_goal(&mut g, s))
+            .collect();
+        let mean = t.iter().sum::<f64>() / t.len().max(1) as f64;
+        let lo = t.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = t.iter().copied().fold(0.0, f64::max);
+        let _ = writeln!(
+            md,
+            "| {v:.2} m/s{} | {}/100 | {mean:.1} s | {lo:.1} s | {hi:.1} s |",
+            if v == igmn_sim::SOCCER_WHEEL_SPEED {
+                " (default)"
+            } else {
+                ""
+            },
+            t.len()
+        );
+    }
     match out {
         Some(p) => {
             std::fs::write(&p, &md).unwrap();

@@ -38,6 +38,10 @@ pub struct LapSettings {
     pub sensor_seed: u64,
     /// Record laser scans too.
     pub laser: bool,
+    /// The robot (its odometry errors among its parameters; `RobotParams::pioneer()`).
+    pub robot: RobotParams,
+    /// The sonar ring (`SonarArray::pioneer()`; `with_specular` for specular walls).
+    pub sonar: SonarArray,
 }
 
 impl LapSettings {
@@ -51,6 +55,8 @@ impl LapSettings {
             odometry_seed: 1,
             sensor_seed: 2,
             laser: false,
+            robot: RobotParams::pioneer(),
+            sonar: SonarArray::pioneer(),
         }
     }
     /// The waypoint follower at 0.5 m/s and 10 Hz, with laser scans.
@@ -63,6 +69,8 @@ impl LapSettings {
             odometry_seed: 3,
             sensor_seed: 4,
             laser: true,
+            robot: RobotParams::pioneer(),
+            sonar: SonarArray::pioneer(),
         }
     }
 }
@@ -101,9 +109,9 @@ impl LapRecord {
 /// Drives one lap of `world` and records it. The sonar reading of each row is the one the
 /// controller acted on; wheel speeds are those it then applied.
 pub fn record_lap(world: &World, s: &LapSettings) -> Result<LapRecord> {
-    let sonar = SonarArray::pioneer();
+    let sonar = &s.sonar;
     let laser = Laser::sick_lms200();
-    let mut robot = Robot::new(RobotParams::pioneer(), world.start, s.odometry_seed);
+    let mut robot = Robot::new(s.robot, world.start, s.odometry_seed);
     let mut noise = Noise::new(s.sensor_seed);
     let mut tracker = LapTracker::new(world, s.checkpoint_radius);
     enum Active {

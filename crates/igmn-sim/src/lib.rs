@@ -47,6 +47,6 @@ pub use noise::Noise;
 pub use pendulum::{Pendulum, PendulumParams};
 pub use robot::{OdometryErrors, Pose, Robot, RobotParams, StepInfo};
 pub use sensors::{Laser, SonarArray};
-pub use soccer::{Ball, Outcome, Soccer, SoccerParams};
+pub use soccer::{Ball, Outcome, SOCCER_WHEEL_SPEED, ScriptedPlayer, Soccer, SoccerParams};
 pub use trace::{Trace, TraceRow};
 pub use world::{LapTracker, World};

@@ -91,12 +91,13 @@ pub struct OdometryErrors {
 
 impl RobotParams {
     /// A Pioneer 3-DX: 44.5 × 39.3 cm, wheel base 33 cm, 1.2 m/s; odometry as before
-    /// calibration: per-step slip (2 % of distance, 5 % of turn, 0.01 rad/√m of heading drift)
-    /// and systematic wheel errors of 0.1 % per wheel and 1 % on the wheel base (standard
-    /// deviations, drawn per robot). These are the orders of magnitude Borenstein & Feng's
-    /// UMBmark (1996) reports for uncalibrated differential-drive platforms (E_d within a few
-    /// tenths of a percent, E_b around one percent); `docs/bench/sim.md` gives the drift they
-    /// produce over the mapping loop.
+    /// calibration: per-step slip (2 % of distance, 5 % of turn, 0.01 rad/√m of heading walk)
+    /// and systematic errors of 0.05 % per wheel radius and 1 % on the wheel base (standard
+    /// deviations, drawn per robot). These are the orders of magnitude of Borenstein & Feng's
+    /// UMBmark analysis of uncalibrated differential-drive vehicles (a wheel-diameter ratio E_d
+    /// off by tenths of a percent, a wheel base E_b off by about a percent); they were not
+    /// measured on a Pioneer here. `docs/bench/sim.md` gives the drift they produce over the
+    /// mapping loop and on UMBmark's 4 m square.
     pub fn pioneer() -> Self {
         RobotParams {
             length: 0.445,
@@ -106,7 +107,7 @@ impl RobotParams {
             odo_dist_sigma: 0.02,
             odo_turn_sigma: 0.05,
             odo_drift_sigma: 0.01,
-            odo_wheel_sigma: 0.001,
+            odo_wheel_sigma: 0.0005,
             odo_base_sigma: 0.01,
         }
     }

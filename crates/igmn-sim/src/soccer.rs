@@ -35,6 +35,14 @@ pub struct SoccerParams {
     pub goal_half_width: f64,
     /// Ball sub-steps per control step.
     pub substeps: usize,
+    /// The robot's wheel-speed limit in this task (m/s), applied at every reset. Chosen so
+    /// that the fastest episode — a scripted player on the true state, [`ScriptedPlayer`] —
+    /// takes about the paper's 60 s on average over ball placements (docs/bench/sim.md gives
+    /// the measured figure). A Pioneer 3-DX can go 1.2 m/s; at that speed a goal takes ~13 s.
+    pub max_wheel_speed: f64,
+    /// How long "r(t) = ±10 for a second" lasts (s): the terminal step of a goal or an out
+    /// pays ±10 × this (see [`Soccer::step`]).
+    pub terminal_seconds: f64,
 }
 
 impl Default for SoccerParams {
@@ -51,9 +59,14 @@ impl Default for SoccerParams {
             field_width: 12.0,
             goal_half_width: 1.0,
             substeps: 10,
+            max_wheel_speed: SOCCER_WHEEL_SPEED,
+            terminal_seconds: 1.0,
         }
     }
 }
+
+/// The default wheel-speed limit of the soccer task (m/s): see [`SoccerParams::max_wheel_speed`].
+pub const SOCCER_WHEEL_SPEED: f64 = 0.3;
 
 /// The ball: position and velocity.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -210,7 +223,9 @@ impl Soccer {
 
     /// Places the robot at the start and the ball at `ball` (at rest), and starts an episode.
     pub fn reset_with_ball(&mut self, ball: Vec2, seed: u64) -> Vec<f64> {
-        self.robot = Robot::new(RobotParams::pioneer(), self.world.start, seed);
+        let mut params = RobotParams::pioneer();
+        params.max_wheel_speed = self.params.max_wheel_speed;
+        self.robot = Robot::new(params, self.world.start, seed);
         self.ball = Ball {
             pos: ball,
             vel: Vec2::default(),
@@ -227,7 +242,11 @@ impl Soccer {
             .scan(&self.world, &self.robot.pose, &ball, Some(&mut self.noise))
     }
 
-    /// Reward of the paper's equation 7 for the current state.
+    /// The reward rate r(t) of the paper's equation 7 for the current state (per second):
+    /// a·(−d_rb) + b·(−d_bg) with a = 1/(4L), b = 2/L while playing; +10 on a goal, −10 when the
+    /// ball is out. Equation 7 as printed says "if d_bg > 0" for the goal case and d_bo for d_bg:
+    /// we read it as goal ⇔ the ball crossed the goal line between the posts, d_bg the distance
+    /// from the ball's centre to the centre of the goal mouth, d_rb robot centre to ball centre.
     pub fn reward(&self) -> f64 {
         match self.outcome {
             Outcome::Goal => 10.0,
@@ -238,6 +257,27 @@ impl Soccer {
                 (1.0 / (4.0 * l)) * -drb + (2.0 / l) * -dbg
             }
         }
+    }
+
+    /// The reward of one control step: r(t) is a rate, so a step pays r·Δt while playing (and
+    /// on a timeout, which the paper leaves reward-free: no bonus); the goal's "10 for a second"
+    /// and the out's "−10 for a second" pay ±10 × `terminal_seconds` on the step that ends the
+    /// episode. The return of an episode is thus ∫ r(t) dt.
+    pub fn step_reward(&self) -> f64 {
+        match self.outcome {
+            Outcome::Goal | Outcome::Out => self.reward() * self.params.terminal_seconds,
+            _ => self.reward() * self.params.dt,
+        }
+    }
+
+    /// `true` if the noise-free sonars see the ball now: some reading is shorter with the ball
+    /// than without it.
+    pub fn ball_in_view(&self) -> bool {
+        let with = self
+            .sonar
+            .scan(&self.world, &self.robot.pose, &[self.ball_circle()], None);
+        let without = self.sonar.scan(&self.world, &self.robot.pose, &[], None);
+        with.iter().zip(&without).any(|(a, b)| a + 1e-6 < *b)
     }
 }
 
@@ -263,21 +303,27 @@ impl Environment for Soccer {
         let m = self.robot.params.max_wheel_speed;
         vec![(-m, m), (-m, m)]
     }
-    /// Robot at (−6, 0) facing +x; ball at rest 1–4 m ahead within ±40° (in sonar view).
+    /// Robot at (−6, 0) facing +x; ball at rest, uniform over 1–4 m ahead and ±40° of bearing,
+    /// re-placed until the noise-free sonars see it (bounded: after 1,000 misses the ball goes
+    /// 2 m straight ahead, which the ±10° sonars always see).
     fn reset(&mut self, seed: u64) -> Vec<f64> {
         let mut n = Noise::new(seed);
         let start = self.world.start;
-        // Rejection sampling, bounded: on a field too narrow for the sampling box the ball goes
-        // 2 m straight ahead.
         let ahead = start.pos().plus(Vec2::from_angle(start.theta).scale(2.0));
-        let ball = (0..1000)
-            .map(|_| {
-                let d = n.range(1.0, 4.0);
-                let a = n.range(-40f64.to_radians(), 40f64.to_radians());
-                start.pos().plus(Vec2::from_angle(start.theta + a).scale(d))
-            })
-            .find(|p| p.y.abs() < 0.5 * self.params.field_width - 0.5)
-            .unwrap_or(ahead);
+        let mut ball = ahead;
+        for _ in 0..1000 {
+            let d = n.range(1.0, 4.0);
+            let a = n.range(-40f64.to_radians(), 40f64.to_radians());
+            let p = start.pos().plus(Vec2::from_angle(start.theta + a).scale(d));
+            if p.y.abs() >= 0.5 * self.params.field_width - 0.5 {
+                continue;
+            }
+            self.reset_with_ball(p, seed);
+            if self.ball_in_view() {
+                ball = p;
+                break;
+            }
+        }
         self.reset_with_ball(ball, seed)
     }
     /// Action (left, right wheel speed). Observation: the eight sonar readings.
@@ -301,8 +347,74 @@ impl Environment for Soccer {
         self.judge();
         Ok(Step {
             observation: self.observe(),
-            reward: self.reward(),
+            reward: self.step_reward(),
             done: self.outcome != Outcome::Playing,
         })
+    }
+}
+
+/// A scripted player on the true state (robot pose, ball, goal): get behind the ball on the
+/// goal–ball line, turn to the goal, then drive through the ball towards the goal; back to the
+/// first phase when the ball leaves the cone ahead. It gives the task's near-minimal episode
+/// time and draws the sim-worlds figure; it does not see through the sonars as a learner must.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ScriptedPlayer {
+    pushing: bool,
+}
+
+impl ScriptedPlayer {
+    /// A player in its first phase.
+    pub fn new() -> Self {
+        ScriptedPlayer { pushing: false }
+    }
+
+    /// Wheel speeds (left, right) for the game's current state, at the robot's speed limit.
+    pub fn command(&mut self, game: &Soccer) -> (f64, f64) {
+        let p = game.robot.pose;
+        let vmax = game.robot.params.max_wheel_speed;
+        let goal = game.goal_centre();
+        let dir = goal
+            .minus(game.ball.pos)
+            .scale(1.0 / game.ball.pos.dist(goal).max(1e-9));
+        let behind = game.ball.pos.minus(dir.scale(0.7));
+        let bearing = |q: Vec2| {
+            let t = q.minus(p.pos());
+            crate::geometry::wrap_angle(t.y.atan2(t.x) - p.theta)
+        };
+        if self.pushing && bearing(game.ball.pos).abs() > 0.5 {
+            self.pushing = false;
+        }
+        if !self.pushing && p.pos().dist(behind) < 0.3 && bearing(goal).abs() < 0.35 {
+            self.pushing = true;
+        }
+        let target = if self.pushing {
+            goal
+        } else if p.pos().dist(behind) < 0.3 {
+            p.pos().plus(dir)
+        } else {
+            behind
+        };
+        let err = bearing(target);
+        let b = game.robot.params.wheel_base;
+        let w = (2.5 * err).clamp(-2.0, 2.0);
+        let v = vmax * (1.0 - (err.abs() / 1.2).min(1.0));
+        let h = (0.5 * b * w).clamp(-vmax, vmax);
+        // Keep both wheels within the limit without changing the turn.
+        let v = v.min(vmax - h.abs());
+        (v - h, v + h)
+    }
+
+    /// Plays one episode of `game` from `reset(seed)`; returns the time until the ball hit
+    /// the goal, or `None` when the episode ended otherwise.
+    pub fn time_to_goal(game: &mut Soccer, seed: u64) -> Option<f64> {
+        game.reset(seed);
+        let mut player = ScriptedPlayer::new();
+        loop {
+            let (l, r) = player.command(game);
+            let s = game.step(&[l, r]).ok()?;
+            if s.done {
+                return (game.outcome == Outcome::Goal).then_some(game.time);
+            }
+        }
     }
 }

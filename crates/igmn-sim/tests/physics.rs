@@ -168,10 +168,22 @@ fn soccer_reward_is_equation_seven_and_reset_puts_the_ball_in_view() {
         let (drb, dbg) = g.distances();
         assert!((1.0..=4.0 + 1e-9).contains(&drb));
         let l = 18.0;
-        assert!((g.reward() - (-drb / (4.0 * l) - 2.0 * dbg / l)).abs() < 1e-12);
-        // The ball is inside the sonar field of view (±50° + beam) and range.
+        let rate = -drb / (4.0 * l) - 2.0 * dbg / l;
+        assert!((g.reward() - rate).abs() < 1e-12);
+        // A step pays the rate times Δt.
+        assert!((g.step_reward() - rate * 0.05).abs() < 1e-12);
         let rel = g.ball.pos.minus(g.robot.pose.pos());
         assert!(rel.y.atan2(rel.x).abs() <= 40f64.to_radians() + 1e-9);
+    }
+    // The sonars really see the ball after every reset (the first pass checked only the
+    // bearing, and its sonars missed the ball in 127 of 2,000 resets).
+    for seed in 0..2000 {
+        g.reset(seed);
+        assert!(
+            g.ball_in_view(),
+            "seed {seed}: ball at {:?} unseen",
+            g.ball.pos
+        );
     }
     assert_eq!(g.action_dim(), 2);
     assert!(matches!(g.step(&[1.0]), Err(SimError::Dimension { .. })));
@@ -194,6 +206,37 @@ fn soccer_times_out_after_t_max() {
     }
     assert_eq!(n, 20);
     assert_eq!(g.outcome, Outcome::Timeout);
+    // The paper's timeout carries no reward of its own: the last step pays r·Δt only.
+    let (drb, dbg) = g.distances();
+    let rate = -drb / (4.0 * 18.0) - 2.0 * dbg / 18.0;
+    assert!((g.step_reward() - rate * 0.05).abs() < 1e-12);
+}
+
+/// The wheel-speed limit of the task makes the fastest episode about the paper's 60 s: the
+/// scripted player on the true state, over 30 ball placements.
+#[test]
+fn the_fastest_episode_takes_about_a_minute() {
+    let mut g = Soccer::new(SoccerParams::default());
+    let times: Vec<f64> = (0..30)
+        .filter_map(|s| ScriptedPlayer::time_to_goal(&mut g, s))
+        .collect();
+    assert!(
+        times.len() >= 29,
+        "the scripted player scores: {}/30",
+        times.len()
+    );
+    let mean = times.iter().sum::<f64>() / times.len() as f64;
+    assert!(
+        (45.0..80.0).contains(&mean),
+        "mean time to goal {mean:.1} s"
+    );
+    // At a real Pioneer's 1.2 m/s the same player needs about a quarter of that.
+    let mut fast = Soccer::new(SoccerParams {
+        max_wheel_speed: 1.2,
+        ..SoccerParams::default()
+    });
+    let t = ScriptedPlayer::time_to_goal(&mut fast, 0).unwrap();
+    assert!(t < 25.0, "{t}");
 }
 
 #[test]

@@ -63,8 +63,93 @@ fn odometry_is_exact_without_noise_and_drifts_reproducibly_with_it() {
     let c = run(RobotParams::pioneer(), 10);
     assert_eq!(a.odom, b.odom, "same seed, same drift");
     assert_ne!(a.odom, c.odom);
-    let drift = a.pose.pos().dist(a.odom.pos());
-    assert!(drift > 0.05, "odometry should drift: {drift}");
+}
+
+/// Systematic errors alone, on a straight run and a turn on the spot: the odometry's heading
+/// is exactly what unequal wheels and a wrong wheel base predict (Borenstein & Feng).
+#[test]
+fn systematic_odometry_errors_are_the_modelled_ones() {
+    let world = World::new("empty", Pose::default());
+    let params = RobotParams::pioneer().systematic_odometry_only();
+    for seed in 0..20 {
+        let mut r = Robot::new(params, Pose::default(), seed);
+        let e = r.odo_errors;
+        assert!(e.left != 0.0 && e.right != 0.0 && e.base != 0.0);
+        let b = params.wheel_base;
+        for _ in 0..200 {
+            r.step(&world, &[], 0.5, 0.5, 0.1).unwrap();
+        }
+        assert_eq!(r.pose.theta, 0.0, "the true robot goes straight");
+        let want = 200.0 * 0.05 * (e.right - e.left) / (b * (1.0 + e.base));
+        assert!(
+            (r.odom.theta - want).abs() < 1e-9,
+            "{} vs {want}",
+            r.odom.theta
+        );
+        let mut q = Robot::new(params, Pose::default(), seed);
+        for _ in 0..10 {
+            q.step(&world, &[], -0.3, 0.3, 0.1).unwrap();
+        }
+        let truth = 10.0 * 0.6 * 0.1 / b;
+        let odo = 10.0 * 0.1 * 0.3 * (2.0 + e.left + e.right) / (b * (1.0 + e.base));
+        assert!((q.pose.theta - truth).abs() < 1e-9);
+        assert!((q.odom.theta - odo).abs() < 1e-9);
+    }
+    // Perfect odometry has no systematic part either.
+    let r = Robot::new(
+        RobotParams::pioneer().without_odometry_noise(),
+        Pose::default(),
+        3,
+    );
+    assert_eq!(r.odo_errors, OdometryErrors::default());
+}
+
+/// Over one lap of the mapping loop the heading error of the dead reckoning is the systematic
+/// part computed from the wheel speeds and the robot's drawn errors, plus a random part within
+/// four of its standard deviations; and it is far from negligible (the pose correction of
+/// mapping has something to correct).
+#[test]
+fn odometry_drift_over_the_mapping_loop_is_in_the_modelled_range() {
+    let world = World::mapping_loop();
+    let mut heading_errors = Vec::new();
+    for seed in 0..6 {
+        let mut set = LapSettings::waypoints();
+        set.laser = false;
+        set.odometry_seed = seed;
+        let lap = record_lap(&world, &set).unwrap();
+        assert!(lap.complete && lap.collisions == 0);
+        let p = set.robot;
+        let e = Robot::new(p, world.start, seed).odo_errors;
+        let (mut sys, mut var) = (0.0, 0.0);
+        for row in &lap.trace.rows {
+            let (vl, vr) = row.wheels;
+            let dt = set.dt;
+            let (ml, mr) = (vl * dt * (1.0 + e.left), vr * dt * (1.0 + e.right));
+            let odo_turn = (mr - ml) / (p.wheel_base * (1.0 + e.base));
+            sys += odo_turn - (vr - vl) * dt / p.wheel_base;
+            let d = 0.5 * (vl + vr) * dt;
+            var += (p.odo_turn_sigma * odo_turn).powi(2) + p.odo_drift_sigma.powi(2) * d.abs();
+        }
+        let last = lap.trace.rows.last().unwrap();
+        let err = geometry_wrap(last.odom.theta - last.pose.theta);
+        assert!(
+            (err - sys).abs() < 4.0 * var.sqrt(),
+            "seed {seed}: heading error {err:.4} rad, systematic {sys:.4}, random σ {:.4}",
+            var.sqrt()
+        );
+        heading_errors.push(err.abs());
+    }
+    let mean = heading_errors.iter().sum::<f64>() / heading_errors.len() as f64;
+    assert!(
+        mean > 1f64.to_radians(),
+        "mean heading error {:.2}°",
+        mean.to_degrees()
+    );
+}
+
+fn geometry_wrap(a: f64) -> f64 {
+    let t = std::f64::consts::TAU;
+    a - t * ((a + 0.5 * t) / t).floor()
 }
 
 proptest! {

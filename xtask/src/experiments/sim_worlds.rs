@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use igmn_sim::{Environment, LapSettings, Soccer, SoccerParams, World, record_lap};
+use igmn_sim::{Environment, LapSettings, ScriptedPlayer, Soccer, SoccerParams, World, record_lap};
 use plotters::prelude::*;
 
 use super::plot::init_fonts;
@@ -66,50 +66,25 @@ pub fn run() -> Result<Vec<Lap>, String> {
             summary,
         });
     }
-    // Soccer: a scripted two-phase player — get behind the ball (on the goal–ball line), then
-    // drive through it towards the goal; back to phase one when the ball leaves the cone ahead.
+    // Soccer: the scripted player of igmn-sim (true state): behind the ball, then through it.
     let mut game = Soccer::new(SoccerParams::default());
     game.reset(7);
     let (mut path, mut ball) = (Vec::new(), Vec::new());
-    let mut pushing = false;
+    let mut player = ScriptedPlayer::new();
+    path.push((game.robot.pose.x, game.robot.pose.y));
+    ball.push((game.ball.pos.x, game.ball.pos.y));
     loop {
-        let p = game.robot.pose;
-        let goal = game.goal_centre();
-        let dir = goal
-            .minus(game.ball.pos)
-            .scale(1.0 / game.ball.pos.dist(goal).max(1e-9));
-        let behind = game.ball.pos.minus(dir.scale(0.7));
-        let bearing = |q: igmn_sim::Vec2| {
-            let t = q.minus(p.pos());
-            igmn_sim::geometry::wrap_angle(t.y.atan2(t.x) - p.theta)
-        };
-        if pushing && bearing(game.ball.pos).abs() > 0.5 {
-            pushing = false;
-        }
-        if !pushing && p.pos().dist(behind) < 0.3 && bearing(goal).abs() < 0.35 {
-            pushing = true;
-        }
-        let target = if pushing {
-            goal
-        } else if p.pos().dist(behind) < 0.3 {
-            // At the spot: turn towards the goal on the spot.
-            p.pos().plus(dir)
-        } else {
-            behind
-        };
-        let err = bearing(target);
-        let w = (2.5 * err).clamp(-2.0, 2.0);
-        let v = if pushing { 0.7 } else { 0.6 } * (1.0 - (err.abs() / 1.2).min(1.0));
-        let h = 0.5 * 0.33 * w;
-        let s = game.step(&[v - h, v + h]).map_err(e)?;
-        path.push((p.x, p.y));
+        let (l, r) = player.command(&game);
+        let s = game.step(&[l, r]).map_err(e)?;
+        path.push((game.robot.pose.x, game.robot.pose.y));
         ball.push((game.ball.pos.x, game.ball.pos.y));
         if s.done {
             break;
         }
     }
     let summary = format!(
-        "soccer field: scripted push, episode ended {:?} after {:.1} s (ball start {:.2} m from the robot)",
+        "soccer field: scripted player on the true state at the task's {:.2} m/s wheel-speed limit, episode ended {:?} after {:.1} s (ball start {:.2} m from the robot)",
+        game.robot.params.max_wheel_speed,
         game.outcome,
         game.time,
         (ball[0].0 - path[0].0).hypot(ball[0].1 - path[0].1)
@@ -140,18 +115,31 @@ pub fn figure(laps: &[Lap], path: &Path) -> Result<(), String> {
             y0 = y0.min(p.y);
             y1 = y1.max(p.y);
         }
+        // Equal x/y scale: fit the world (plus a band above it for the legend) into the plot
+        // area at one metres-per-pixel, centring the spare room.
         let pad = 0.5;
+        let band = 0.16 * (y1 - y0).max(x1 - x0) / 2.0;
+        let (pw, ph) = area.dim_in_pixel();
+        let (plot_w, plot_h) = (pw as f64 - 60.0 - 20.0, ph as f64 - 45.0 - 30.0 - 20.0);
+        let (dx, dy) = (x1 - x0 + 2.0 * pad, y1 - y0 + 2.0 * pad + band);
+        let mpp = (dx / plot_w).max(dy / plot_h);
+        let (cx, ex) = (0.5 * (x0 + x1), 0.5 * plot_w * mpp);
+        let ylo = y0 - pad;
+        let yhi = ylo + plot_h * mpp;
         let mut chart = ChartBuilder::on(area)
             .caption(&w.name, ("sans-serif", 20))
             .margin(10)
-            .x_label_area_size(28)
-            .y_label_area_size(36)
-            .build_cartesian_2d(x0 - pad..x1 + pad, y0 - pad..y1 + pad)
+            .x_label_area_size(45)
+            .y_label_area_size(60)
+            .build_cartesian_2d(cx - ex..cx + ex, ylo..yhi)
             .map_err(|e| e.to_string())?;
         chart
             .configure_mesh()
             .disable_mesh()
-            .label_style(("sans-serif", 12))
+            .x_desc("x (m)")
+            .y_desc("y (m)")
+            .label_style(("sans-serif", 13))
+            .axis_desc_style(("sans-serif", 14))
             .draw()
             .map_err(|e| e.to_string())?;
         for s in &w.walls {
@@ -175,7 +163,7 @@ pub fn figure(laps: &[Lap], path: &Path) -> Result<(), String> {
             chart
                 .draw_series(LineSeries::new(
                     lap.odom.iter().copied(),
-                    RGBColor(230, 140, 40).stroke_width(1),
+                    RGBColor(230, 140, 40).stroke_width(2),
                 ))
                 .map_err(|e| e.to_string())?
                 .label("odometry")
@@ -215,7 +203,7 @@ pub fn figure(laps: &[Lap], path: &Path) -> Result<(), String> {
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
             .label_font(("sans-serif", 12))
-            .position(SeriesLabelPosition::UpperRight)
+            .position(SeriesLabelPosition::UpperMiddle)
             .draw()
             .map_err(|e| e.to_string())?;
     }
