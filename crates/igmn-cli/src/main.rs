@@ -59,10 +59,20 @@ enum Cmd {
         /// Reconstruction used by the error-driven criterion.
         #[arg(long, value_enum, default_value_t = ReconArg::from(defaults().reconstruction))]
         reconstruction: ReconArg,
+        /// Removal of spurious components (not in the paper): `rate` removes a component
+        /// older than v_min whose share of the evidence is below ρ (sp < ρ·age); `absolute`
+        /// is the public FIGMN code's rule (sp < sp_min after v_min), which on shuffled
+        /// multi-cluster streams forgets all but the last ~2D rows; `off` never removes.
+        /// Removal forgets rarely visited parts of a stream.
+        #[arg(long, value_enum, default_value_t = RemovalArg::Rate)]
+        removal: RemovalArg,
+        /// ρ of `--removal rate`: the smallest share of the evidence a mature component keeps.
+        #[arg(long, allow_negative_numbers = true, default_value_t = 0.01)]
+        rho: f64,
         /// Minimum age before a component may be removed [default: 2·D].
         #[arg(long, allow_negative_numbers = true)]
         v_min: Option<f64>,
-        /// Minimum accumulated posterior of an old component [default: D + 1; 0 never removes].
+        /// `--removal absolute`: minimum accumulated posterior of an old component [default: D + 1].
         #[arg(long, allow_negative_numbers = true)]
         sp_min: Option<f64>,
         /// Covariance update form.
@@ -145,6 +155,43 @@ enum Cmd {
         #[arg(long, short)]
         quiet: bool,
     },
+    /// Shrink a model without data: drop components with sp below --min-sp, then merge the
+    /// pair with the smallest Runnalls cost (an upper bound on the KL divergence the merge
+    /// costs) until --target-k components are left or the cheapest merge costs more than
+    /// --max-cost. Rewrites MODEL.
+    #[command(group(ArgGroup::new("stop").args(["target_k", "max_cost"]).required(true)))]
+    Compact {
+        /// Model file (rewritten atomically).
+        #[arg(long)]
+        model: String,
+        /// Merge down to this many components.
+        #[arg(long)]
+        target_k: Option<usize>,
+        /// Merge while the cheapest merge costs at most this.
+        #[arg(long, allow_negative_numbers = true)]
+        max_cost: Option<f64>,
+        /// Drop components with less accumulated evidence first.
+        #[arg(long, allow_negative_numbers = true, default_value_t = 0.0)]
+        min_sp: f64,
+        /// No summary on stderr.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Batch EM iterations started from MODEL over the rows of DATA (read once per iteration,
+    /// in chunks, parallel and bit-identical whatever the thread count). Rewrites MODEL.
+    Refine {
+        /// Model file (rewritten atomically).
+        #[arg(long)]
+        model: String,
+        /// CSV with the model's columns (a file: it is read once per iteration).
+        data: String,
+        /// Number of EM iterations.
+        #[arg(long, default_value_t = 1)]
+        iters: usize,
+        /// No progress lines on stderr.
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Regions, configuration and every component of a model.
     Inspect {
         /// Model file.
@@ -169,6 +216,14 @@ macro_rules! mirror {
     };
 }
 
+/// `--removal` values.
+#[derive(Clone, Copy, ValueEnum)]
+enum RemovalArg {
+    Rate,
+    Absolute,
+    Off,
+}
+
 mirror!(UpdateArg, UpdateForm { Exact => Exact, Paper => Paper });
 mirror!(AfterArg, AfterCreate { Nothing => Nothing, UpdateAll => UpdateAll });
 mirror!(EngineArg, Engine { Fast => Fast, Naive => Naive });
@@ -184,6 +239,8 @@ const CONFIG_OPTIONS: &[&str] = &[
     "tau",
     "beta",
     "reconstruction",
+    "removal",
+    "rho",
     "v_min",
     "sp_min",
     "update",
@@ -212,6 +269,8 @@ fn main() {
             tau,
             beta,
             reconstruction,
+            removal,
+            rho,
             v_min,
             sp_min,
             update,
@@ -252,6 +311,11 @@ fn main() {
                 .refresh_every(refresh_every);
             config.v_min = v_min;
             config.sp_min = sp_min;
+            config.removal = match removal {
+                RemovalArg::Rate => igmn_core::Removal::Rate { rho },
+                RemovalArg::Absolute => igmn_core::Removal::Absolute,
+                RemovalArg::Off => igmn_core::Removal::Off,
+            };
             run::learn(LearnArgs {
                 data,
                 model,
@@ -285,6 +349,19 @@ fn main() {
             summary,
             quiet,
         } => run::score(&model, &data, summary, quiet),
+        Cmd::Compact {
+            model,
+            target_k,
+            max_cost,
+            min_sp,
+            quiet,
+        } => run::compact(&model, target_k, max_cost, min_sp, quiet),
+        Cmd::Refine {
+            model,
+            data,
+            iters,
+            quiet,
+        } => run::refine(&model, &data, iters, quiet),
         Cmd::Inspect { model, json } => run::inspect(&model, json),
     };
     if let Err(e) = result {

@@ -410,3 +410,104 @@ fn help_prints_the_library_defaults() {
         assert!(out.contains(needle), "help lacks {needle}");
     }
 }
+
+fn components_of(model: &str) -> usize {
+    let json = ok(&run(&["inspect", "--model", model, "--json"]));
+    let key = "\"components\":";
+    let at = json.find(key).expect("components in the JSON") + key.len();
+    json[at..]
+        .trim_start()
+        .split(|c: char| !c.is_ascii_digit())
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap()
+}
+
+/// `--removal off`, then `igmn compact --target-k 3` on three clusters, then `igmn refine`;
+/// bad uses are errors that leave the model as it was.
+#[test]
+fn removal_compact_and_refine_end_to_end() {
+    let dir = Dir::new("compact");
+    let mut csv = String::from("a,b\n");
+    for i in 0..900 {
+        let c = (i * 7) % 3;
+        let (x, y) = [(0.0, 0.0), (5.0, 5.0), (10.0, 0.0)][c];
+        let t = i as f64;
+        csv.push_str(&format!(
+            "{},{}\n",
+            x + 0.3 * (t * 0.37).sin(),
+            y + 0.3 * (t * 0.91).cos()
+        ));
+    }
+    let data = dir.write("d.csv", &csv);
+    let data = data.to_str().unwrap();
+    let model = dir.path("m.igmn");
+    let model = model.to_str().unwrap();
+    ok(&run(&[
+        "learn",
+        data,
+        "--model",
+        model,
+        "--range-from-data",
+        "--delta",
+        "0.02",
+        "--removal",
+        "off",
+        "--quiet",
+    ]));
+    let k = components_of(model);
+    assert!(k > 3, "without removal a pass keeps its fragments: {k}");
+    let err = run(&[
+        "learn",
+        data,
+        "--model",
+        "x.igmn",
+        "--range-from-data",
+        "--rho",
+        "2",
+    ]);
+    assert!(!err.status.success());
+    assert!(String::from_utf8_lossy(&err.stderr).contains("rho"));
+    // Compact needs a stopping rule.
+    assert!(!run(&["compact", "--model", model]).status.success());
+    let before = std::fs::read(model).unwrap();
+    let bad = run(&["compact", "--model", model, "--target-k", "0"]);
+    assert!(!bad.status.success());
+    assert_eq!(
+        std::fs::read(model).unwrap(),
+        before,
+        "a failed compaction changes nothing"
+    );
+    let out = run(&["compact", "--model", model, "--target-k", "3"]);
+    ok(&out);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("→ 3 components"));
+    assert_eq!(components_of(model), 3);
+    // Refine twice over the file: the log-likelihood does not fall.
+    let out = run(&["refine", "--model", model, data, "--iters", "2"]);
+    ok(&out);
+    let lls: Vec<f64> = String::from_utf8_lossy(&out.stderr)
+        .lines()
+        .filter_map(|l| {
+            l.split("log-likelihood ")
+                .nth(1)?
+                .split(' ')
+                .next()?
+                .parse()
+                .ok()
+        })
+        .collect();
+    assert_eq!(lls.len(), 2);
+    assert!(lls[1] >= lls[0] - 1e-9, "{lls:?}");
+    assert!(
+        !run(&["refine", "--model", model, "-"]).status.success(),
+        "no stdin"
+    );
+    // A model over other columns cannot refine on this file.
+    let other = dir.write("o.csv", "c\n1\n2\n");
+    assert!(
+        !run(&["refine", "--model", model, other.to_str().unwrap()])
+            .status
+            .success()
+    );
+}

@@ -101,7 +101,7 @@ fn fixed_network(d: usize, k: usize, v: Variant, rng: &mut Rng) -> (Igmn, Vec<Ve
     let cfg = v.apply(
         IgmnConfig::new(regions)
             .novelty(Novelty::ErrorDriven { eps_max: 1.0 })
-            .sp_min(0.0)
+            .removal(igmn_core::Removal::Off)
             .parallelism(Parallelism::Sequential),
     );
     let mut net = Igmn::new(cfg).unwrap();
@@ -359,7 +359,7 @@ fn main() {
             Region::uniform("b", nb, 0.0, 1.0),
         ])
         .novelty(Novelty::ErrorDriven { eps_max: 1.0 })
-        .sp_min(0.0)
+        .removal(igmn_core::Removal::Off)
         .parallelism(Parallelism::Sequential);
         let (base, data) = fixed_network(d, k, Variant::FastScalar, &mut rng);
         let mut net = Igmn::new(cfg).unwrap();
@@ -486,7 +486,7 @@ fn main() {
     let _ = writeln!(
         md,
         "\n## Benchmark streams (reference settings)\n\nχ² novelty β = 0.1, δ = 0.1, \
-         sp_min = D + 1, v_min = 2D, ranges from `NAME.range.csv`, the paper's update form, every \
+         the public code's removal rule (`Removal::Absolute`: sp_min = D + 1, v_min = 2D), ranges from `NAME.range.csv`, the paper's update form, every \
          component updated right after a creation (`AfterCreate::UpdateAll`), one pass, single \
          thread. Held-out log-likelihood: train on the first 80 % of rows, mean log p(z) of the \
          last 20 %. *PD lost* counts covariance updates skipped because the paper form would have \
@@ -526,6 +526,7 @@ fn main() {
                     .novelty(Novelty::ChiSquare { beta: 0.1 })
                     .update_form(UpdateForm::Paper)
                     .after_create(AfterCreate::UpdateAll)
+                    .removal(igmn_core::Removal::Absolute)
                     .parallelism(Parallelism::Sequential)
                     .raw_densities(compat)
                     .pd_loss(if compat {

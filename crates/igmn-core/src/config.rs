@@ -74,6 +74,26 @@ pub enum Novelty {
     },
 }
 
+/// The rule that removes spurious components (not in the paper: docs/algorithm.md §2.1).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum Removal {
+    /// A component older than v_min whose share of the evidence is below ρ, sp < ρ·age, is
+    /// removed: it scales with the stream, so every cluster with more than a fraction ρ of the
+    /// vectors keeps its component however many clusters share the stream. Default (ρ = 0.01:
+    /// measured on the benchmark streams, docs/bench/quality.md).
+    Rate {
+        /// ρ ∈ (0, 1): the smallest prior a mature component may keep.
+        rho: f64,
+    },
+    /// The public code's rule: age > v_min and sp < sp_min (v_min = 2D, sp_min = D + 1). A
+    /// component survives only if it gathers D + 1 of evidence within 2D + 1 vectors: on
+    /// shuffled streams with more than a couple of clusters that is impossible, and the model
+    /// keeps only the last ~2D vectors (docs/bench/quality.md). Kept as a fidelity mode.
+    Absolute,
+    /// Never remove (the paper).
+    Off,
+}
+
 /// Which covariance update to apply (docs/algorithm.md §2).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum UpdateForm {
@@ -182,10 +202,13 @@ pub struct IgmnConfig {
     /// and χ² novelty distances, and [`crate::Igmn::posterior`]).
     #[serde(default = "default_posterior")]
     pub posterior: PosteriorForm,
-    /// Minimum age v_min before a component may be removed; `None` means 2·D.
+    /// The removal rule.
+    #[serde(default = "default_removal")]
+    pub removal: Removal,
+    /// Minimum age v_min before a component may be removed (both rules); `None` means 2·D.
     pub v_min: Option<f64>,
-    /// Minimum accumulated posterior sp_min a component older than v_min must have; `None`
-    /// means D + 1. Set 0 to never remove.
+    /// [`Removal::Absolute`]: the accumulated posterior sp_min a component older than v_min
+    /// must have; `None` means D + 1.
     pub sp_min: Option<f64>,
     /// Covariance update form.
     pub update_form: UpdateForm,
@@ -217,6 +240,7 @@ impl IgmnConfig {
             novelty: Novelty::ErrorDriven { eps_max: 0.1 },
             reconstruction: Reconstruction::PosteriorMean,
             posterior: PosteriorForm::Joint,
+            removal: default_removal(),
             v_min: None,
             sp_min: None,
             update_form: UpdateForm::Exact,
@@ -248,6 +272,11 @@ impl IgmnConfig {
     /// Sets the density behind the learning posterior.
     pub fn posterior(mut self, p: PosteriorForm) -> Self {
         self.posterior = p;
+        self
+    }
+    /// Sets the removal rule.
+    pub fn removal(mut self, r: Removal) -> Self {
+        self.removal = r;
         self
     }
     /// Sets v_min.
@@ -398,6 +427,15 @@ impl IgmnConfig {
         let sp_min = self.sp_min.unwrap_or(dim as f64 + 1.0);
         nonneg("v_min", v_min)?;
         nonneg("sp_min", sp_min)?;
+        if let Removal::Rate { rho } = self.removal
+            && !(rho > 0.0 && rho < 1.0)
+        {
+            return Err(IgmnError::InvalidParameter {
+                name: "rho",
+                value: rho,
+                reason: "the removal rate ρ must lie in (0, 1)",
+            });
+        }
         if self.refresh_every == 0 {
             return Err(IgmnError::InvalidParameter {
                 name: "refresh_every",
@@ -418,6 +456,11 @@ impl IgmnConfig {
             log_det_ini,
         })
     }
+}
+
+/// The default removal rule: [`Removal::Rate`] with ρ = 0.01.
+pub fn default_removal() -> Removal {
+    Removal::Rate { rho: 0.01 }
 }
 
 fn default_posterior() -> PosteriorForm {

@@ -50,11 +50,14 @@ mod special;
 
 pub use config::{
     AfterCreate, CheckedConfig, Engine, IgmnConfig, Kernel, Novelty, Parallelism, PdLoss,
-    PosteriorForm, Reconstruction, Region, UpdateForm,
+    PosteriorForm, Reconstruction, Region, Removal, UpdateForm, default_removal,
 };
 pub use error::{IgmnError, IoSource, Result};
 pub use gaussian::Gaussian;
-pub use network::{Absorb, ComponentView, Estimate, Igmn, Learned, RecallPlan, RegionRef, Stats};
+pub use network::{
+    Absorb, CompactTo, Compacted, ComponentView, EM_CHUNK, EmAccumulator, Estimate, Igmn, Learned,
+    RecallPlan, RegionRef, Stats,
+};
 pub use persist::FORMAT_VERSION;
 
 /// The chi-square quantile χ²_k⁻¹(p), as used by [`Novelty::ChiSquare`] (exposed for tools);

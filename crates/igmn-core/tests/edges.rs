@@ -134,7 +134,7 @@ fn log_det_update_is_in_log_space() {
     let cfg = IgmnConfig::new(vec![Region::uniform("z", d, 0.0, 1.0)])
         .delta(0.1)
         .novelty(Novelty::ErrorDriven { eps_max: 1.0 })
-        .sp_min(0.0);
+        .removal(igmn_core::Removal::Off);
     let mut net = Igmn::new(cfg).unwrap();
     let z0 = vec![0.5; d];
     let mut z1 = z0.clone();

@@ -238,7 +238,7 @@ proptest! {
     #[test]
     fn exact_form_is_batch_weighted_estimate(seed in any::<u64>(), d in 1usize..=8, n in 10usize..150, k in 1usize..4) {
         let s = random_stream(seed, d, n, k, true);
-        let cfg = IgmnConfig::new(s.regions.clone()).delta(0.2).sp_min(0.0)
+        let cfg = IgmnConfig::new(s.regions.clone()).delta(0.2).removal(igmn_core::Removal::Off)
             .novelty(Novelty::ChiSquare { beta: 0.05 }).update_form(UpdateForm::Exact);
         let mut net = igmn_core::Igmn::new(cfg).unwrap();
         let sigma: Vec<f64> = net.config().sigma_ini().to_vec();

@@ -6,5 +6,6 @@ mod errors;
 mod invariants;
 mod operations;
 mod persistence;
+mod quality;
 mod regression;
 mod round_trip;

@@ -283,6 +283,7 @@ fn reference_component_counts() {
             .novelty(Novelty::ChiSquare { beta: 0.1 })
             .update_form(UpdateForm::Paper)
             .after_create(igmn_core::AfterCreate::UpdateAll)
+            .removal(igmn_core::Removal::Absolute)
             .raw_densities(compat)
             .pd_loss(if compat {
                 igmn_core::PdLoss::Silence
@@ -303,7 +304,8 @@ fn paper_form_losses_are_detected_alike_by_both_engines() {
         .delta(0.1)
         .novelty(Novelty::ChiSquare { beta: 0.1 })
         .update_form(UpdateForm::Paper)
-        .after_create(igmn_core::AfterCreate::UpdateAll);
+        .after_create(igmn_core::AfterCreate::UpdateAll)
+        .removal(igmn_core::Removal::Absolute);
     let fast = learn_all(base.clone().engine(Engine::Fast), &rows);
     let naive = learn_all(base.engine(Engine::Naive), &rows);
     assert!(fast.stats().pd_violations > 0);

@@ -41,12 +41,14 @@ proptest! {
         product in any::<bool>(),
         recall_others in any::<bool>(),
         update_all in any::<bool>(),
+        removal in 0u8..3,
         log_scale in -6.0f64..6.0,
         spread in 0.0f64..6.0,
         k in 1usize..6,
     ) {
         // Work per vector grows as K·D² with K up to about 2D; keep a case near 10⁸ flops.
-        let n = (100_000_000 / (d * d * d).max(1)).clamp(8, 3000);
+        // Without removal K can reach n, so also keep n²·D² near 10⁹.
+        let n = (100_000_000 / (d * d * d).max(1)).min(30_000 / d).clamp(8, 3000);
         let mut s = random_stream(seed, d, n + n / 4, k, seed % 3 == 0);
         let mut rng = crate::common::Rng::new(seed ^ 0x9e37);
         // Per-dimension scales, log-uniform in [10^(log_scale − spread/2), 10^(log_scale + spread/2)].
@@ -89,7 +91,12 @@ proptest! {
             .raw_densities(raw)
             .posterior(if product && d <= 24 { PosteriorForm::RegionProduct } else { PosteriorForm::Joint })
             .reconstruction(if recall_others { Reconstruction::RecallOthers } else { Reconstruction::PosteriorMean })
-            .after_create(if update_all { AfterCreate::UpdateAll } else { AfterCreate::Nothing });
+            .after_create(if update_all { AfterCreate::UpdateAll } else { AfterCreate::Nothing })
+            .removal(match removal {
+                0 => igmn_core::Removal::Absolute,
+                1 => igmn_core::Removal::Off,
+                _ => igmn_core::Removal::Rate { rho: 0.01 },
+            });
         let Ok(mut net) = Igmn::new(cfg) else {
             // δ·range not representable as a variance: refused up front, nothing to test.
             return Ok(());

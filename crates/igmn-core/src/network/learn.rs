@@ -6,7 +6,7 @@ use rayon::prelude::*;
 use super::novelty::is_novel;
 use super::{Igmn, Learned, posterior_into};
 use crate::component::{Component, LN_2PI, UpdateCtx, UpdateEffect};
-use crate::config::{AfterCreate, Engine, Novelty, PosteriorForm};
+use crate::config::{AfterCreate, Engine, Novelty, PosteriorForm, Removal};
 use crate::error::{IgmnError, Result, check_vector};
 use crate::linalg;
 
@@ -339,8 +339,15 @@ impl Igmn {
     fn remove_spurious(&mut self) -> usize {
         let (v_min, sp_min) = (self.cfg.v_min(), self.cfg.sp_min());
         let before = self.comps.len();
-        self.comps
-            .retain(|c| !((c.age as f64) > v_min && c.sp < sp_min));
+        match self.cfg.raw().removal {
+            Removal::Off => return 0,
+            Removal::Absolute => self
+                .comps
+                .retain(|c| !((c.age as f64) > v_min && c.sp < sp_min)),
+            Removal::Rate { rho } => self
+                .comps
+                .retain(|c| !((c.age as f64) > v_min && c.sp < rho * c.age as f64)),
+        }
         let removed = before - self.comps.len();
         self.stats.removed += removed as u64;
         removed

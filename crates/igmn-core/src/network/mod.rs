@@ -4,15 +4,19 @@
 //! remove), `query` the read-only queries (posterior, likelihood, recall), `view` the types that
 //! queries and learning return, `edit` the operations on components.
 
+mod compact;
 mod edit;
 mod learn;
 mod novelty;
 mod prepared;
 mod query;
+mod refine;
 mod view;
 
+pub use compact::{CompactTo, Compacted};
 pub use edit::Absorb;
 pub use prepared::RecallPlan;
+pub use refine::{EM_CHUNK, EmAccumulator};
 pub use view::{ComponentView, Estimate, Learned, Stats};
 
 use crate::component::Component;
