@@ -11,6 +11,12 @@ const BENCHES: &[(&str, &str, &str, &str)] = &[
         "learn/recall per vector vs D and K, both engines; the four benchmark streams",
     ),
     (
+        "quality",
+        "igmn-core",
+        "quality",
+        "one pass with each removal rule, compaction, refinement, against batch EM",
+    ),
+    (
         "sim",
         "igmn-sim",
         "sim",
