@@ -25,5 +25,6 @@ pub mod error;
 pub mod run;
 pub mod spec;
 pub mod table;
+pub mod tune;
 
 pub use error::{CliError, Result};

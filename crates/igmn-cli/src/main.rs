@@ -44,7 +44,10 @@ enum Cmd {
         /// `i-j` with `+`, e.g. "x:0-1,y:2" [default: one region per column]
         #[arg(long)]
         regions: Option<String>,
-        /// Fraction δ of each domain for the initial standard deviation (paper eq. 2).
+        /// Fraction δ of each domain for the initial standard deviation (paper eq. 2). It should
+        /// roughly match the spread within a cluster as a fraction of the range: too small and
+        /// nearly every row creates a component (δ = 0.01 on blobs of a tenth of the range
+        /// gives K ≈ rows); `igmn tune` finds it.
         #[arg(long, allow_negative_numbers = true, default_value_t = defaults().delta)]
         delta: f64,
         /// Error-driven novelty (the paper's): create when the scaled error exceeds ε_max.
@@ -153,6 +156,28 @@ enum Cmd {
         summary: bool,
         /// No summary on stderr.
         #[arg(long, short)]
+        quiet: bool,
+    },
+    /// Find settings for a stream: learn a sample under a grid of δ (0.01, 0.05, 0.2),
+    /// novelty criteria (ε_max 0.1, β 0.1, β 0.01) and removal rules (rate, absolute, off),
+    /// in parallel; score each by the log-likelihood of every row before it is learned and of
+    /// a held-out tail; print the table (CSV, best first) and the recommended flags. δ should
+    /// roughly match the spread within clusters: too small and nearly every row makes a
+    /// component.
+    Tune {
+        /// CSV with a header row; every column is used.
+        data: String,
+        /// Rows read from the start of the file.
+        #[arg(long, default_value_t = 50_000)]
+        rows: usize,
+        /// Fraction held out at the end of the sample.
+        #[arg(long, default_value_t = 0.2)]
+        holdout: f64,
+        /// Stop a setting whose model passes this many components.
+        #[arg(long, default_value_t = 300)]
+        max_k: usize,
+        /// No progress bar, no recommendation on stderr.
+        #[arg(long)]
         quiet: bool,
     },
     /// Shrink a model without data: drop components with sp below --min-sp, then merge the
@@ -362,6 +387,13 @@ fn main() {
             iters,
             quiet,
         } => run::refine(&model, &data, iters, quiet),
+        Cmd::Tune {
+            data,
+            rows,
+            holdout,
+            max_k,
+            quiet,
+        } => igmn_cli::tune::tune(&data, rows, holdout, max_k, quiet),
         Cmd::Inspect { model, json } => run::inspect(&model, json),
     };
     if let Err(e) = result {

@@ -511,3 +511,52 @@ fn removal_compact_and_refine_end_to_end() {
             .success()
     );
 }
+
+/// `igmn tune` runs its whole grid on a small stream, prints one CSV row per setting best
+/// first, and recommends flags that `igmn learn` accepts.
+#[test]
+fn tune_prints_the_grid_and_flags_learn_accepts() {
+    let dir = Dir::new("tune");
+    let mut csv = String::from("a,b,c\n");
+    for i in 0..1500 {
+        let c = (i * 5) % 4;
+        let t = i as f64;
+        csv.push_str(&format!(
+            "{},{},{}\n",
+            3.0 * c as f64 + 0.2 * (t * 0.37).sin(),
+            -2.0 * c as f64 + 0.2 * (t * 0.91).cos(),
+            (c % 2) as f64 + 0.1 * (t * 1.3).sin()
+        ));
+    }
+    let data = dir.write("d.csv", &csv);
+    let data = data.to_str().unwrap();
+    let out = run(&["tune", data, "--rows", "1200"]);
+    let table = ok(&out);
+    let lines: Vec<&str> = table.lines().collect();
+    assert!(lines[0].starts_with("delta,novelty,removal,k,"));
+    assert_eq!(lines.len(), 1 + 27, "{table}");
+    let lls: Vec<f64> = lines[1..]
+        .iter()
+        .filter(|l| l.ends_with("false"))
+        .map(|l| l.split(',').nth(5).unwrap().parse().unwrap())
+        .collect();
+    assert!(lls.windows(2).all(|w| w[0] >= w[1]), "best first: {lls:?}");
+    let advice = String::from_utf8_lossy(&out.stderr).to_string();
+    let flags = advice
+        .split("--range-from-data")
+        .nth(1)
+        .expect("a recommendation")
+        .trim();
+    let model = dir.path("m.igmn");
+    let mut args = vec![
+        "learn",
+        data,
+        "--model",
+        model.to_str().unwrap(),
+        "--range-from-data",
+        "--quiet",
+    ];
+    args.extend(flags.split_whitespace());
+    ok(&run(&args));
+    assert!(!run(&["tune", data, "--holdout", "1.5"]).status.success());
+}
