@@ -93,7 +93,7 @@ pub fn tune(data: &str, max_rows: usize, holdout: f64, max_k: usize, quiet: bool
     for (i, name) in names.iter().enumerate() {
         let lo = rows.iter().map(|r| r[i]).fold(f64::INFINITY, f64::min);
         let hi = rows.iter().map(|r| r[i]).fold(f64::NEG_INFINITY, f64::max);
-        if !(hi > lo) {
+        if hi <= lo {
             return Err(CliError::Spec(format!(
                 "{data}: column `{name}` is constant ({lo}) in the sample: its range is empty"
             )));
