@@ -67,6 +67,26 @@ pub enum CliError {
     /// An error of the IGMN library (invalid configuration, corrupt model, bad input).
     #[error("{0}")]
     Core(#[from] igmn_core::IgmnError),
+    /// An error found in the middle of a stream, after some rows had been written.
+    #[error("{source} ({rows} rows were written to standard output before it)")]
+    AfterRows {
+        /// Output rows written before the error.
+        rows: u64,
+        /// The error.
+        source: Box<CliError>,
+    },
+}
+
+/// Wraps an error met after `rows` output rows (none: the error as it is).
+pub(crate) fn after_rows(rows: u64, e: CliError) -> CliError {
+    if rows == 0 || matches!(e, CliError::BrokenPipe) {
+        e
+    } else {
+        CliError::AfterRows {
+            rows,
+            source: Box::new(e),
+        }
+    }
 }
 
 /// Result type of the command.

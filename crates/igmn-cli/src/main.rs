@@ -27,6 +27,10 @@ fn default_eps_max() -> f64 {
 struct Cli {
     #[command(subcommand)]
     command: Cmd,
+    /// The CSV files have no header row: every line is data, columns are named 0, 1, … (a
+    /// model learned so must be used with --no-header too).
+    #[arg(long, global = true)]
+    no_header: bool,
 }
 
 #[derive(Subcommand)]
@@ -44,6 +48,11 @@ enum Cmd {
         /// `i-j` with `+`, e.g. "x:0-1,y:2" [default: one region per column]
         #[arg(long)]
         regions: Option<String>,
+        /// Columns not to learn (names or indices, comma-separated), e.g. a label column.
+        /// Every other column of the file must belong to the model: a column neither in the
+        /// model nor ignored is an error, not silently dropped.
+        #[arg(long, value_delimiter = ',')]
+        ignore: Vec<String>,
         /// Fraction δ of each domain for the initial standard deviation (paper eq. 2). It should
         /// roughly match the spread within a cluster as a fraction of the range: too small and
         /// nearly every row creates a component (δ = 0.01 on blobs of a tenth of the range
@@ -284,11 +293,13 @@ fn main() {
         Ok(c) => c,
         Err(e) => e.exit(),
     };
+    igmn_cli::table::set_no_header(cli.no_header);
     let result = match cli.command {
         Cmd::Learn {
             data,
             model,
             regions,
+            ignore,
             delta,
             eps_max,
             tau,
@@ -345,6 +356,7 @@ fn main() {
                 data,
                 model,
                 regions,
+                ignore,
                 ranges: match (range_from_data, ranges) {
                     (true, _) => Some(Ranges::FromData),
                     (_, Some(f)) => Some(Ranges::File(f)),

@@ -8,6 +8,7 @@ use igmn_core::{Igmn, IgmnConfig, Region};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::Serialize;
 
+use crate::error::after_rows;
 use crate::error::{CliError, Result};
 use crate::spec::{RegionSpec, default_regions, parse_regions};
 use crate::table::{Table, read_ranges};
@@ -40,6 +41,8 @@ pub struct LearnArgs {
     pub new: bool,
     /// No progress bar, no summary.
     pub quiet: bool,
+    /// Columns of the file not to learn (names or indices).
+    pub ignore: Vec<String>,
 }
 
 fn progress(table: &Table, quiet: bool) -> Option<ProgressBar> {
@@ -79,15 +82,81 @@ fn model_columns(net: &Igmn, table: &Table) -> Result<Vec<usize>> {
 }
 
 fn load_model(path: &str) -> Result<Igmn> {
-    if !Path::new(path).exists() {
+    let p = Path::new(path);
+    if p.is_dir() {
+        return Err(CliError::io(path, "is a directory, not a model file"));
+    }
+    if !p.exists() {
         return Err(CliError::io(path, "no such model file"));
     }
-    Ok(Igmn::load(path)?)
+    Igmn::load(path).map_err(|e| match e {
+        igmn_core::IgmnError::CorruptModel(m) => {
+            CliError::io(path, format!("corrupt or unsupported model file: {m}"))
+        }
+        other => other.into(),
+    })
+}
+
+/// The indices of the `--ignore` columns (names or indices of `header`).
+fn ignored_columns(ignore: &[String], header: &[String], file: &str) -> Result<Vec<usize>> {
+    ignore
+        .iter()
+        .map(|c| {
+            let c = c.trim();
+            header
+                .iter()
+                .position(|h| h == c)
+                .or_else(|| c.parse::<usize>().ok().filter(|&i| i < header.len()))
+                .ok_or_else(|| CliError::UnknownColumn {
+                    file: file.into(),
+                    column: c.into(),
+                    available: header.join(", "),
+                })
+        })
+        .collect()
+}
+
+/// Refuses a file with columns that are neither learned nor ignored.
+fn check_all_columns_used(used: &[usize], ignored: &[usize], table: &Table) -> Result<()> {
+    let extra: Vec<&str> = (0..table.header().len())
+        .filter(|c| !used.contains(c) && !ignored.contains(c))
+        .map(|c| table.header()[c].as_str())
+        .collect();
+    if extra.is_empty() {
+        Ok(())
+    } else {
+        Err(CliError::Usage(format!(
+            "{}: column{} `{}` {} not in the model; learn {} (new model), or say --ignore {}",
+            table.name(),
+            if extra.len() > 1 { "s" } else { "" },
+            extra.join("`, `"),
+            if extra.len() > 1 { "are" } else { "is" },
+            if extra.len() > 1 { "them" } else { "it" },
+            extra.join(",")
+        )))
+    }
+}
+
+/// A number as the shortest text that reads back to the same double, with an exponent when
+/// it is very large or very small (`1e300`, not 301 digits).
+pub fn fmt_num(v: f64) -> String {
+    let a = v.abs();
+    if a != 0.0 && !(1e-5..1e16).contains(&a) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
 }
 
 /// `igmn learn`.
 pub fn learn(args: LearnArgs) -> Result<()> {
     let mut table = Table::open(&args.data)?;
+    if Path::new(&args.model).is_dir() {
+        return Err(CliError::io(
+            &args.model,
+            "is a directory, not a model file",
+        ));
+    }
     let continuing = Path::new(&args.model).exists() && !args.new;
     let mut net = if continuing {
         if !args.explicit.is_empty() || args.regions.is_some() || args.ranges.is_some() {
@@ -107,10 +176,19 @@ pub fn learn(args: LearnArgs) -> Result<()> {
         }
         load_model(&args.model)?
     } else {
+        let ignored = ignored_columns(&args.ignore, table.header(), table.name())?;
         let specs: Vec<RegionSpec> = match &args.regions {
             Some(s) => parse_regions(s, table.header())?,
-            None => default_regions(table.header()),
+            None => default_regions(table.header())
+                .into_iter()
+                .filter(|r| !r.columns.iter().any(|c| ignored.contains(c)))
+                .collect(),
         };
+        if specs.is_empty() {
+            return Err(CliError::Usage(
+                "every column is ignored: nothing to learn".into(),
+            ));
+        }
         let (lo, hi) = match &args.ranges {
             None => {
                 return Err(CliError::Usage(
@@ -134,6 +212,24 @@ pub fn learn(args: LearnArgs) -> Result<()> {
             }
         };
         let header = table.header().to_vec();
+        let delta = args.config.delta;
+        for s in &specs {
+            for &c in &s.columns {
+                let w = hi[c] - lo[c];
+                let sd = delta * w;
+                if !(w.is_finite() && (sd * sd).is_finite() && sd * sd > 0.0) {
+                    return Err(CliError::Spec(format!(
+                        "column `{}`: range [{}, {}] gives the initial variance (δ·range)² = \
+                         ({delta}·{})², which is not a finite positive double; rescale the \
+                         column or give its domain in a --ranges file",
+                        header[c],
+                        fmt_num(lo[c]),
+                        fmt_num(hi[c]),
+                        fmt_num(w)
+                    )));
+                }
+            }
+        }
         let regions = specs
             .iter()
             .map(|s| {
@@ -150,6 +246,8 @@ pub fn learn(args: LearnArgs) -> Result<()> {
         Igmn::new(cfg)?
     };
     let cols = model_columns(&net, &table)?;
+    let ignored = ignored_columns(&args.ignore, table.header(), table.name())?;
+    check_all_columns_used(&cols, &ignored, &table)?;
     let bar = progress(&table, args.quiet);
     let width = cols.len();
     let name = table.name().to_string();
@@ -279,11 +377,18 @@ pub fn recall(model: &str, data: &str, given: &[String], predict: &[String]) -> 
     head.extend(plabels.iter().map(|l| format!("{l}_std")));
     w.write_record(&head).map_err(write_err)?;
     let flush_each = table.is_stdin();
-    while table.next_row(&gcols, &mut a)? {
-        let est = plan.recall(&net, &a)?;
-        let mut rec: Vec<String> = a.iter().map(|v| v.to_string()).collect();
-        rec.extend(est.mean.iter().map(|v| v.to_string()));
-        rec.extend(est.std_dev().iter().map(|v| v.to_string()));
+    let mut written = 0u64;
+    while table
+        .next_row(&gcols, &mut a)
+        .map_err(|e| after_rows(written, e))?
+    {
+        let est = plan
+            .recall(&net, &a)
+            .map_err(|e| after_rows(written, e.into()))?;
+        written += 1;
+        let mut rec: Vec<String> = a.iter().map(|&v| fmt_num(v)).collect();
+        rec.extend(est.mean.iter().map(|&v| fmt_num(v)));
+        rec.extend(est.std_dev().iter().map(|&v| fmt_num(v)));
         w.write_record(&rec).map_err(write_err)?;
         if flush_each {
             w.flush().map_err(write_err)?;
@@ -308,14 +413,19 @@ pub fn cluster(model: &str, data: &str, learn: bool, quiet: bool) -> Result<()> 
     let flush_each = table.is_stdin();
     let bar = progress(&table, quiet);
     let mut rows = 0u64;
-    while table.next_row(&cols, &mut z)? {
+    while table
+        .next_row(&cols, &mut z)
+        .map_err(|e| after_rows(rows, e))?
+    {
         if learn {
-            net.learn(&z)?;
+            net.learn(&z).map_err(|e| after_rows(rows, e.into()))?;
         }
-        let (id, p) = net.most_likely(&z)?;
-        let mut rec: Vec<String> = z.iter().map(|v| v.to_string()).collect();
+        let (id, p) = net
+            .most_likely(&z)
+            .map_err(|e| after_rows(rows, e.into()))?;
+        let mut rec: Vec<String> = z.iter().map(|&v| fmt_num(v)).collect();
         rec.push(id.to_string());
-        rec.push(p.to_string());
+        rec.push(fmt_num(p));
         w.write_record(&rec).map_err(write_err)?;
         if flush_each {
             w.flush().map_err(write_err)?;
@@ -443,13 +553,18 @@ pub fn score(model: &str, data: &str, summary: bool, quiet: bool) -> Result<()> 
     let mut z = vec![0.0; cols.len()];
     let (mut n, mut sum, mut min) = (0u64, 0.0, f64::INFINITY);
     let flush_each = table.is_stdin();
-    while table.next_row(&cols, &mut z)? {
-        let ll = net.log_likelihood(&z)?;
+    while table
+        .next_row(&cols, &mut z)
+        .map_err(|e| after_rows(if summary { 0 } else { n }, e))?
+    {
+        let ll = net
+            .log_likelihood(&z)
+            .map_err(|e| after_rows(if summary { 0 } else { n }, e.into()))?;
         n += 1;
         sum += ll;
         min = min.min(ll);
         if !summary {
-            w.write_record([ll.to_string()]).map_err(write_err)?;
+            w.write_record([fmt_num(ll)]).map_err(write_err)?;
             if flush_each {
                 w.flush().map_err(write_err)?;
             }

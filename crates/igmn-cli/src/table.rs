@@ -5,12 +5,22 @@ use std::io::{BufReader, Read};
 
 use crate::error::{CliError, Result};
 
+static NO_HEADER: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// `--no-header`: from now on every table's first line is data and its columns are named by
+/// index (`0`, `1`, …).
+pub fn set_no_header(on: bool) {
+    NO_HEADER.store(on, std::sync::atomic::Ordering::Relaxed);
+}
+
 /// A CSV source (a file, or `-` for standard input) read row by row.
 pub struct Table {
     name: String,
     reader: csv::Reader<Box<dyn Read + Send>>,
     header: Vec<String>,
     record: csv::ByteRecord,
+    /// Without a header, the first record (already read to count the columns) is pending.
+    pending: bool,
     /// Total size in bytes when known (files), for progress.
     pub size: Option<u64>,
 }
@@ -30,10 +40,32 @@ impl Table {
                 size,
             )
         };
+        let no_header = NO_HEADER.load(std::sync::atomic::Ordering::Relaxed);
         let mut reader = csv::ReaderBuilder::new()
-            .has_headers(true)
+            .has_headers(!no_header)
             .trim(csv::Trim::All)
             .from_reader(inner);
+        if no_header {
+            let mut record = csv::ByteRecord::new();
+            let got = reader
+                .read_byte_record(&mut record)
+                .map_err(|e| csv_error(&name, e))?;
+            if !got {
+                return Err(CliError::Empty {
+                    file: name,
+                    msg: "no data rows".into(),
+                });
+            }
+            let header = (0..record.len()).map(|i| i.to_string()).collect();
+            return Ok(Table {
+                name,
+                reader,
+                header,
+                record,
+                pending: true,
+                size,
+            });
+        }
         let header: Vec<String> = reader
             .headers()
             .map_err(|e| csv_error(&name, e))?
@@ -44,6 +76,17 @@ impl Table {
             return Err(CliError::Empty {
                 file: name,
                 msg: "no header row (the first line must name the columns)".into(),
+            });
+        }
+        if header.iter().all(|h| h.parse::<f64>().is_ok()) {
+            return Err(CliError::Empty {
+                file: name,
+                msg: format!(
+                    "the first line ({}) holds only numbers: it looks like data, not a header \
+                     naming the columns; add a header row, or pass --no-header (columns are \
+                     then named 0, 1, …)",
+                    header.join(",")
+                ),
             });
         }
         for (i, h) in header.iter().enumerate() {
@@ -64,6 +107,7 @@ impl Table {
             reader,
             header,
             record: csv::ByteRecord::new(),
+            pending: false,
             size,
         })
     }
@@ -102,12 +146,25 @@ impl Table {
 
     /// Reads the next row's values at `cols` into `out` (in that order). `Ok(false)` at the end.
     pub fn next_row(&mut self, cols: &[usize], out: &mut [f64]) -> Result<bool> {
-        if !self
+        if self.pending {
+            self.pending = false;
+        } else if !self
             .reader
             .read_byte_record(&mut self.record)
             .map_err(|e| csv_error(&self.name, e))?
         {
             return Ok(false);
+        }
+        if self.record.len() != self.header.len() {
+            return Err(CliError::Csv {
+                file: self.name.clone(),
+                line: self.line(),
+                msg: format!(
+                    "{} fields, but the first line has {}",
+                    self.record.len(),
+                    self.header.len()
+                ),
+            });
         }
         let line = self.record.position().map_or(0, |p| p.line());
         for (o, &c) in out.iter_mut().zip(cols) {

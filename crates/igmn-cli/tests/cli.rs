@@ -560,3 +560,215 @@ fn tune_prints_the_grid_and_flags_learn_accepts() {
     ok(&run(&args));
     assert!(!run(&["tune", data, "--holdout", "1.5"]).status.success());
 }
+
+/// Every `igmn` command of the README's `sh` blocks runs as written (with and without its
+/// optional `[…]` flags), on small files with the names it uses: the README cannot drift from
+/// the tool.
+#[test]
+fn every_readme_command_runs() {
+    let readme =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../README.md")).unwrap();
+    let dir = Dir::new("readme");
+    let rows = |n: usize, phase: f64| {
+        let mut s = String::from("x,y\n");
+        for i in 0..n {
+            let x = -3.0 + 6.0 * ((i * 37) % n) as f64 / n as f64 + phase;
+            s.push_str(&format!("{x},{}\n", x.sin()));
+        }
+        s
+    };
+    dir.write("data.csv", &rows(600, 0.0));
+    dir.write("more.csv", &rows(200, 0.001));
+    dir.write("query.csv", "x\n-1\n0\n0.5\n2\n");
+    dir.write("ranges.csv", "x,y\n-3.2,-1.1\n3.2,1.1\n");
+    let mut in_sh = false;
+    let mut commands = Vec::new();
+    for line in readme.lines() {
+        if line.starts_with("```") {
+            in_sh = line.trim() == "```sh";
+            continue;
+        }
+        let cmd = line.split('#').next().unwrap().trim();
+        if in_sh && cmd.starts_with("igmn ") {
+            commands.push(cmd.to_string());
+        }
+    }
+    assert!(commands.len() >= 8, "{commands:?}");
+    for cmd in &commands {
+        // Optional parts: run without them, then with them.
+        let plain: String = cmd
+            .split(' ')
+            .filter(|t| !t.starts_with('['))
+            .collect::<Vec<_>>()
+            .join(" ");
+        let full = cmd.replace(['[', ']'], "");
+        let variants = if full == plain {
+            vec![plain]
+        } else {
+            vec![plain, full]
+        };
+        for variant in variants {
+            let (args, stdin) = match variant.split_once(" < ") {
+                Some((a, f)) => (
+                    a.to_string(),
+                    Some(std::fs::read_to_string(dir.path(f.trim())).unwrap()),
+                ),
+                None => (variant.clone(), None),
+            };
+            let argv: Vec<&str> = args.split_whitespace().skip(1).collect();
+            let mut c = bin();
+            c.current_dir(&dir.0).args(&argv);
+            let out = match stdin {
+                Some(text) => {
+                    let mut child = c
+                        .stdin(Stdio::piped())
+                        .stdout(Stdio::piped())
+                        .stderr(Stdio::piped())
+                        .spawn()
+                        .unwrap();
+                    child
+                        .stdin
+                        .take()
+                        .unwrap()
+                        .write_all(text.as_bytes())
+                        .unwrap();
+                    child.wait_with_output().unwrap()
+                }
+                None => c.output().unwrap(),
+            };
+            assert!(
+                out.status.success(),
+                "README command failed: {variant}\n{}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+        }
+    }
+}
+
+/// A header-less CSV is refused with a hint, and read with --no-header; extra columns are an
+/// error unless ignored; numbers print in the shortest form that reads back, with an exponent
+/// when huge; model-file errors name the file.
+#[test]
+fn nothing_silently_wrong() {
+    let dir = Dir::new("silent");
+    let data = dir.write("d.csv", "1,2\n3,4\n5,6.5\n");
+    let model = dir.path("m.igmn");
+    let (data, model) = (data.to_str().unwrap(), model.to_str().unwrap());
+    let out = run(&["learn", data, "--model", model, "--range-from-data"]);
+    assert!(!out.status.success());
+    let msg = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        msg.contains("--no-header") && msg.contains("looks like data"),
+        "{msg}"
+    );
+    ok(&run(&[
+        "learn",
+        data,
+        "--model",
+        model,
+        "--range-from-data",
+        "--no-header",
+        "--quiet",
+    ]));
+    let json = ok(&run(&[
+        "inspect",
+        "--model",
+        model,
+        "--json",
+        "--no-header",
+    ]));
+    assert!(json.contains("\"0\"") || json.contains("0"), "{json}");
+    // Extra columns: continuing a model over a,b with a file a,b,c is an error, unless ignored.
+    let ab = dir.write("ab.csv", "a,b\n0,0\n1,1\n2,0.5\n");
+    let abc = dir.write("abc.csv", "a,b,c\n0,0,7\n1,1,7\n");
+    let m2 = dir.path("m2.igmn");
+    let m2 = m2.to_str().unwrap();
+    ok(&run(&[
+        "learn",
+        ab.to_str().unwrap(),
+        "--model",
+        m2,
+        "--range-from-data",
+        "--quiet",
+    ]));
+    let before = std::fs::read(m2).unwrap();
+    let out = run(&["learn", abc.to_str().unwrap(), "--model", m2]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--ignore c"));
+    assert_eq!(std::fs::read(m2).unwrap(), before);
+    ok(&run(&[
+        "learn",
+        abc.to_str().unwrap(),
+        "--model",
+        m2,
+        "--ignore",
+        "c",
+        "--quiet",
+    ]));
+    // --regions that leave a column out is an error too; --ignore of a label column works.
+    let m3 = dir.path("m3.igmn");
+    let m3 = m3.to_str().unwrap();
+    let out = run(&[
+        "learn",
+        abc.to_str().unwrap(),
+        "--model",
+        m3,
+        "--range-from-data",
+        "--regions",
+        "pos:0-1",
+    ]);
+    assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("`c`"));
+    let lab = dir.write("lab.csv", "a,b,label\n0,0,1\n1,1,2\n2,0.5,1\n");
+    ok(&run(&[
+        "learn",
+        lab.to_str().unwrap(),
+        "--model",
+        m3,
+        "--range-from-data",
+        "--ignore",
+        "label",
+        "--quiet",
+    ]));
+    // A column of 1e300: the error names the column and the cause.
+    let huge = dir.write("h.csv", "a,b\n0,-1e300\n1,1e300\n");
+    let out = run(&[
+        "learn",
+        huge.to_str().unwrap(),
+        "--model",
+        dir.path("h.igmn").to_str().unwrap(),
+        "--range-from-data",
+    ]);
+    let msg = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && msg.contains("column `b`") && msg.contains("2e300"),
+        "{msg}"
+    );
+    // Model-file errors name the file; a directory is not a model.
+    let bad = dir.write("bad.igmn", "not a model");
+    let out = run(&["inspect", "--model", bad.to_str().unwrap()]);
+    let msg = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        msg.contains("bad.igmn: corrupt or unsupported model file"),
+        "{msg}"
+    );
+    let out = run(&[
+        "learn",
+        ab.to_str().unwrap(),
+        "--model",
+        dir.0.to_str().unwrap(),
+    ]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("is a directory"));
+    // A bad row in the middle of a stream says how many rows were written before it.
+    let mut rows = String::from("a,b\n");
+    for i in 0..50 {
+        rows.push_str(&format!("{},{}\n", i % 3, (i % 2) as f64 * 0.5));
+    }
+    rows.push_str("1,oops\n");
+    let mid = dir.write("mid.csv", &rows);
+    let out = run(&["score", "--model", m2, mid.to_str().unwrap()]);
+    let msg = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && msg.contains("50 rows were written"),
+        "{msg}"
+    );
+}
