@@ -59,13 +59,18 @@ enum Cmd {
         /// gives K ≈ rows); `igmn tune` finds it.
         #[arg(long, allow_negative_numbers = true, default_value_t = defaults().delta)]
         delta: f64,
-        /// Error-driven novelty (the paper's): create when the scaled error exceeds ε_max.
+        /// Error-driven novelty (the paper's): a row whose reconstruction is off by more than
+        /// ε_max of a column's range (in any column) creates a component. Smaller ε_max: more
+        /// components, each explaining rows more tightly.
         #[arg(long, allow_negative_numbers = true, default_value_t = default_eps_max())]
         eps_max: f64,
-        /// Likelihood novelty: create when no component has exp(−d²/2) ≥ τ.
+        /// Likelihood novelty: a row creates a component when no component gives it
+        /// exp(−d²/2) ≥ τ (d the Mahalanobis distance). Larger τ: more components.
         #[arg(long, allow_negative_numbers = true)]
         tau: Option<f64>,
-        /// Chi-square novelty: create when no component has d² < χ²_D⁻¹(1 − β).
+        /// Chi-square novelty (FIGMN's): a row creates a component when it lies outside the
+        /// 1 − β probability region of every component (d² ≥ χ²_D⁻¹(1 − β)). Larger β: more
+        /// components.
         #[arg(long, allow_negative_numbers = true)]
         beta: Option<f64>,
         /// Reconstruction used by the error-driven criterion.
@@ -81,10 +86,13 @@ enum Cmd {
         /// ρ of `--removal rate`: the smallest share of the evidence a mature component keeps.
         #[arg(long, allow_negative_numbers = true, default_value_t = 0.01)]
         rho: f64,
-        /// Minimum age before a component may be removed [default: 2·D].
+        /// Minimum age (rows seen since its creation) before a component may be removed
+        /// [default: 2·D]. Larger: young components get longer to gather evidence.
         #[arg(long, allow_negative_numbers = true)]
         v_min: Option<f64>,
-        /// `--removal absolute`: minimum accumulated posterior of an old component [default: D + 1].
+        /// `--removal absolute`: the evidence (accumulated posterior, about the number of rows
+        /// it explained) an old component must have [default: D + 1]. Larger: fewer
+        /// components survive.
         #[arg(long, allow_negative_numbers = true)]
         sp_min: Option<f64>,
         /// Covariance update form.
@@ -138,6 +146,9 @@ enum Cmd {
         predict: Vec<String>,
         /// CSV with the given regions' columns; `-` reads standard input.
         data: String,
+        /// Print only the new columns (by default every input column comes first).
+        #[arg(long)]
+        only: bool,
     },
     /// The most likely component of each row and its posterior (CSV on stdout).
     Cluster {
@@ -146,23 +157,38 @@ enum Cmd {
         model: String,
         /// CSV with the model's columns; `-` reads standard input.
         data: String,
-        /// Learn each row before clustering it, and save the model at the end.
+        /// Learn each row before clustering it, and save the model at the end; a model that
+        /// does not exist yet is started (one region per column, with --ranges or
+        /// --range-from-data, the library's default settings).
         #[arg(long)]
         learn: bool,
+        /// With --learn on a new model: the domain of each column from a first pass.
+        #[arg(long, requires = "learn", conflicts_with = "ranges")]
+        range_from_data: bool,
+        /// With --learn on a new model: a ranges file (two rows: minimum, maximum).
+        #[arg(long, requires = "learn")]
+        ranges: Option<String>,
+        /// Print only the new columns (by default every input column comes first).
+        #[arg(long)]
+        only: bool,
         /// No progress bar and no summary.
         #[arg(long, short)]
         quiet: bool,
     },
-    /// Log-likelihood of each row under the model (CSV on stdout; mean on stderr).
+    /// Log-likelihood of each row under the model (CSV on stdout: the input columns, then
+    /// log_likelihood; with --summary one CSV line of totals instead).
     Score {
         /// Model file.
         #[arg(long)]
         model: String,
         /// CSV with the model's columns; `-` reads standard input.
         data: String,
-        /// Print only the row count, mean and minimum log-likelihood.
+        /// Print only the row count, mean and minimum log-likelihood (CSV).
         #[arg(long)]
         summary: bool,
+        /// Print only the new column (by default every input column comes first).
+        #[arg(long)]
+        only: bool,
         /// No summary on stderr.
         #[arg(long, short)]
         quiet: bool,
@@ -373,19 +399,31 @@ fn main() {
             given,
             predict,
             data,
-        } => run::recall(&model, &data, &given, &predict),
+            only,
+        } => run::recall(&model, &data, &given, &predict, only),
         Cmd::Cluster {
             model,
             data,
             learn,
+            range_from_data,
+            ranges,
+            only,
             quiet,
-        } => run::cluster(&model, &data, learn, quiet),
+        } => {
+            let start = match (range_from_data, ranges) {
+                (true, _) => Some(Ranges::FromData),
+                (_, Some(f)) => Some(Ranges::File(f)),
+                _ => None,
+            };
+            run::cluster(&model, &data, learn, start, only, quiet)
+        }
         Cmd::Score {
             model,
             data,
             summary,
+            only,
             quiet,
-        } => run::score(&model, &data, summary, quiet),
+        } => run::score(&model, &data, summary, only, quiet),
         Cmd::Compact {
             model,
             target_k,

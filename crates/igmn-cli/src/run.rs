@@ -284,8 +284,36 @@ pub fn learn(args: LearnArgs) -> Result<()> {
             net.len(),
             args.model
         );
+        if let Some(w) = churn_warning(&net, rows) {
+            eprintln!("{w}");
+        }
     }
     Ok(())
+}
+
+/// One warning when the settings churn: many more components created than kept, or about one
+/// component per few rows.
+fn churn_warning(net: &Igmn, rows: u64) -> Option<String> {
+    let st = net.stats();
+    let k = net.len() as u64;
+    let churn = st.created > 20 && st.created > 10 * k.max(1);
+    let dense = rows > 100 && k * 5 > rows;
+    (churn || dense).then(|| {
+        format!(
+            "igmn: warning: {} components created and {} removed for {} kept over {rows} rows: \
+             the settings fit this stream poorly ({}). Try a larger --delta (it should match the \
+             spread within a cluster as a fraction of the range), a laxer novelty (--eps-max \
+             higher, or --beta lower), or let `igmn tune DATA` search.",
+            st.created,
+            st.removed,
+            k,
+            if churn {
+                "most components are created only to be removed"
+            } else {
+                "about one component per few rows"
+            }
+        )
+    })
 }
 
 /// Minimum and maximum of every column of a file (the first pass of `--range-from-data`).
@@ -345,7 +373,13 @@ fn write_err(e: impl std::fmt::Display) -> CliError {
 }
 
 /// `igmn recall`: given regions → estimates and standard deviations of the predicted regions.
-pub fn recall(model: &str, data: &str, given: &[String], predict: &[String]) -> Result<()> {
+pub fn recall(
+    model: &str,
+    data: &str,
+    given: &[String],
+    predict: &[String],
+    only: bool,
+) -> Result<()> {
     let net = load_model(model)?;
     let given = split_list(given);
     let predict = split_list(predict);
@@ -372,7 +406,23 @@ pub fn recall(model: &str, data: &str, given: &[String], predict: &[String]) -> 
     let plan = net.prepare_recall(&given, &predict)?;
     let mut a = vec![0.0; gcols.len()];
     let mut w = stdout_writer();
-    let mut head: Vec<String> = glabels.clone();
+    let _ = &glabels;
+    let mut head: Vec<String> = if only {
+        Vec::new()
+    } else {
+        table.header().to_vec()
+    };
+    // A predicted column named like an input column gets a suffix, so no header repeats.
+    let plabels: Vec<String> = plabels
+        .iter()
+        .map(|l| {
+            if !only && table.header().contains(l) {
+                format!("{l}_recalled")
+            } else {
+                l.clone()
+            }
+        })
+        .collect();
     head.extend(plabels.iter().cloned());
     head.extend(plabels.iter().map(|l| format!("{l}_std")));
     w.write_record(&head).map_err(write_err)?;
@@ -386,7 +436,7 @@ pub fn recall(model: &str, data: &str, given: &[String], predict: &[String]) -> 
             .recall(&net, &a)
             .map_err(|e| after_rows(written, e.into()))?;
         written += 1;
-        let mut rec: Vec<String> = a.iter().map(|&v| fmt_num(v)).collect();
+        let mut rec: Vec<String> = if only { Vec::new() } else { table.raw() };
         rec.extend(est.mean.iter().map(|&v| fmt_num(v)));
         rec.extend(est.std_dev().iter().map(|&v| fmt_num(v)));
         w.write_record(&rec).map_err(write_err)?;
@@ -399,13 +449,59 @@ pub fn recall(model: &str, data: &str, given: &[String], predict: &[String]) -> 
 }
 
 /// `igmn cluster`: the most likely component of each row and its posterior.
-pub fn cluster(model: &str, data: &str, learn: bool, quiet: bool) -> Result<()> {
-    let mut net = load_model(model)?;
+pub fn cluster(
+    model: &str,
+    data: &str,
+    learn: bool,
+    start: Option<Ranges>,
+    only: bool,
+    quiet: bool,
+) -> Result<()> {
     let mut table = Table::open(data)?;
+    let mut net = if learn && !Path::new(model).exists() {
+        let Some(ranges) = start else {
+            return Err(CliError::Usage(format!(
+                "{model} does not exist: to start it, give the domain of each column \
+                 (--ranges FILE or --range-from-data)"
+            )));
+        };
+        let (lo, hi) = match ranges {
+            Ranges::File(f) => read_ranges(&f, table.header())?,
+            Ranges::FromData => {
+                if table.is_stdin() {
+                    return Err(CliError::Usage(
+                        "--range-from-data needs two passes over a file, not standard input".into(),
+                    ));
+                }
+                let r = ranges_from_data(data)?;
+                table = Table::open(data)?;
+                r
+            }
+        };
+        let regions = table
+            .header()
+            .iter()
+            .enumerate()
+            .map(|(i, h)| {
+                Region::new(h.clone(), vec![lo[i]], vec![hi[i]]).with_labels(vec![h.clone()])
+            })
+            .collect();
+        Igmn::new(IgmnConfig::new(regions))?
+    } else {
+        if start.is_some() {
+            return Err(CliError::Usage(format!(
+                "{model} exists: --ranges/--range-from-data only start a new model"
+            )));
+        }
+        load_model(model)?
+    };
     let cols = model_columns(&net, &table)?;
-    let labels: Vec<String> = cols.iter().map(|&c| table.header()[c].clone()).collect();
     let mut w = stdout_writer();
-    let mut head = labels.clone();
+    let mut head: Vec<String> = if only {
+        Vec::new()
+    } else {
+        table.header().to_vec()
+    };
     head.push("component".into());
     head.push("posterior".into());
     w.write_record(&head).map_err(write_err)?;
@@ -423,7 +519,7 @@ pub fn cluster(model: &str, data: &str, learn: bool, quiet: bool) -> Result<()> 
         let (id, p) = net
             .most_likely(&z)
             .map_err(|e| after_rows(rows, e.into()))?;
-        let mut rec: Vec<String> = z.iter().map(|&v| fmt_num(v)).collect();
+        let mut rec: Vec<String> = if only { Vec::new() } else { table.raw() };
         rec.push(id.to_string());
         rec.push(fmt_num(p));
         w.write_record(&rec).map_err(write_err)?;
@@ -542,13 +638,19 @@ pub fn refine(model: &str, data: &str, iters: usize, quiet: bool) -> Result<()> 
 }
 
 /// `igmn score`: log-likelihood of each row.
-pub fn score(model: &str, data: &str, summary: bool, quiet: bool) -> Result<()> {
+pub fn score(model: &str, data: &str, summary: bool, only: bool, quiet: bool) -> Result<()> {
     let net = load_model(model)?;
     let mut table = Table::open(data)?;
     let cols = model_columns(&net, &table)?;
     let mut w = stdout_writer();
     if !summary {
-        w.write_record(["log_likelihood"]).map_err(write_err)?;
+        let mut head: Vec<String> = if only {
+            Vec::new()
+        } else {
+            table.header().to_vec()
+        };
+        head.push("log_likelihood".into());
+        w.write_record(&head).map_err(write_err)?;
     }
     let mut z = vec![0.0; cols.len()];
     let (mut n, mut sum, mut min) = (0u64, 0.0, f64::INFINITY);
@@ -564,7 +666,9 @@ pub fn score(model: &str, data: &str, summary: bool, quiet: bool) -> Result<()> 
         sum += ll;
         min = min.min(ll);
         if !summary {
-            w.write_record([fmt_num(ll)]).map_err(write_err)?;
+            let mut rec: Vec<String> = if only { Vec::new() } else { table.raw() };
+            rec.push(fmt_num(ll));
+            w.write_record(&rec).map_err(write_err)?;
             if flush_each {
                 w.flush().map_err(write_err)?;
             }
@@ -574,39 +678,62 @@ pub fn score(model: &str, data: &str, summary: bool, quiet: bool) -> Result<()> 
     let mean = if n > 0 { sum / n as f64 } else { f64::NAN };
     if summary {
         println!("rows,mean_log_likelihood,min_log_likelihood");
-        println!("{n},{mean},{min}");
+        println!("{n},{},{}", fmt_num(mean), fmt_num(min));
     } else if !quiet {
         eprintln!("mean log-likelihood {mean} over {n} rows (minimum {min})");
     }
     Ok(())
 }
 
+/// `igmn inspect --json` (schema in docs/cli.md; `schema` is its version).
 #[derive(Serialize)]
 struct Inspect<'a> {
+    schema: u32,
     file: &'a str,
     dim: usize,
-    components: usize,
-    regions: Vec<RegionOut>,
-    config: serde_json::Value,
-    effective: Effective,
+    config: ConfigOut,
     stats: igmn_core::Stats,
-    units: Vec<ComponentOut>,
+    components: Vec<ComponentOut>,
 }
 
 #[derive(Serialize)]
 struct RegionOut {
     name: String,
-    labels: Vec<String>,
+    columns: Vec<String>,
     min: Vec<f64>,
     max: Vec<f64>,
 }
 
+/// The configuration in the spellings of `igmn learn`'s flags.
 #[derive(Serialize)]
-struct Effective {
+struct ConfigOut {
+    regions: Vec<RegionOut>,
+    delta: f64,
+    novelty: String,
+    novelty_parameter: f64,
+    novelty_threshold: f64,
+    reconstruction: &'static str,
+    removal: &'static str,
+    rho: Option<f64>,
     v_min: f64,
     sp_min: f64,
-    novelty_threshold: f64,
+    update: &'static str,
+    after_create: &'static str,
+    pd_loss: &'static str,
+    posterior: &'static str,
+    raw_densities: bool,
+    engine: &'static str,
+    parallelism: &'static str,
+    refresh_every: u32,
     sigma_ini: Vec<f64>,
+}
+
+#[derive(Serialize)]
+struct RegionPart {
+    name: String,
+    mean: Vec<f64>,
+    /// Row-major D_r × D_r block of the covariance.
+    covariance: Vec<f64>,
 }
 
 #[derive(Serialize)]
@@ -615,9 +742,84 @@ struct ComponentOut {
     prior: f64,
     sp: f64,
     age: u64,
-    mean: Vec<f64>,
-    std: Vec<f64>,
     silenced: bool,
+    mean: Vec<f64>,
+    /// Row-major D × D.
+    covariance: Vec<f64>,
+    regions: Vec<RegionPart>,
+}
+
+fn config_out(net: &Igmn) -> ConfigOut {
+    use igmn_core::{
+        AfterCreate, Engine, Novelty, Parallelism, PdLoss, PosteriorForm, Reconstruction, Removal,
+        UpdateForm,
+    };
+    let cfg = net.config();
+    let raw = cfg.raw();
+    let (novelty, param) = match raw.novelty {
+        Novelty::ErrorDriven { eps_max } => ("eps-max", eps_max),
+        Novelty::Likelihood { tau } => ("tau", tau),
+        Novelty::ChiSquare { beta } => ("beta", beta),
+    };
+    ConfigOut {
+        regions: cfg
+            .regions()
+            .iter()
+            .map(|r| RegionOut {
+                name: r.name.clone(),
+                columns: r.labels.clone(),
+                min: r.min.clone(),
+                max: r.max.clone(),
+            })
+            .collect(),
+        delta: raw.delta,
+        novelty: novelty.into(),
+        novelty_parameter: param,
+        novelty_threshold: cfg.threshold(),
+        reconstruction: match raw.reconstruction {
+            Reconstruction::PosteriorMean => "posterior-mean",
+            Reconstruction::RecallOthers => "recall-others",
+        },
+        removal: match raw.removal {
+            Removal::Rate { .. } => "rate",
+            Removal::Absolute => "absolute",
+            Removal::Off => "off",
+        },
+        rho: match raw.removal {
+            Removal::Rate { rho } => Some(rho),
+            _ => None,
+        },
+        v_min: cfg.v_min(),
+        sp_min: cfg.sp_min(),
+        update: match raw.update_form {
+            UpdateForm::Exact => "exact",
+            UpdateForm::Paper => "paper",
+        },
+        after_create: match raw.after_create {
+            AfterCreate::Nothing => "nothing",
+            AfterCreate::UpdateAll => "update-all",
+        },
+        pd_loss: match raw.pd_loss {
+            PdLoss::KeepPrevious => "keep-previous",
+            PdLoss::Silence => "silence",
+        },
+        posterior: match raw.posterior {
+            PosteriorForm::Joint => "joint",
+            PosteriorForm::RegionProduct => "region-product",
+        },
+        raw_densities: raw.raw_densities,
+        engine: match raw.engine {
+            Engine::Fast => "fast",
+            Engine::Naive => "naive",
+        },
+        parallelism: match raw.parallelism {
+            Parallelism::Auto => "auto",
+            Parallelism::Sequential => "sequential",
+            Parallelism::Parallel => "parallel",
+        },
+        refresh_every: raw.refresh_every,
+        sigma_ini: cfg.sigma_ini().to_vec(),
+    }
 }
 
 /// `igmn inspect`.
@@ -625,45 +827,48 @@ pub fn inspect(model: &str, json: bool) -> Result<()> {
     let net = load_model(model)?;
     let cfg = net.config();
     let d = net.dim();
-    let mut raw = cfg.raw().clone();
-    raw.regions.clear();
+    let spans: Vec<(String, std::ops::Range<usize>)> = (0..cfg.regions().len())
+        .map(|r| {
+            (
+                cfg.regions()[r].name.clone(),
+                cfg.span(r).expect("a region index"),
+            )
+        })
+        .collect();
+    let components: Vec<ComponentOut> = net
+        .components()
+        .map(|c| {
+            let cov = c.covariance();
+            ComponentOut {
+                id: c.id(),
+                prior: c.prior(),
+                sp: c.sp(),
+                age: c.age(),
+                silenced: c.is_silenced(),
+                mean: c.mean().to_vec(),
+                regions: spans
+                    .iter()
+                    .map(|(name, sp)| RegionPart {
+                        name: name.clone(),
+                        mean: c.mean()[sp.clone()].to_vec(),
+                        covariance: sp
+                            .clone()
+                            .flat_map(|i| sp.clone().map(move |j| (i, j)))
+                            .map(|(i, j)| cov[i * d + j])
+                            .collect(),
+                    })
+                    .collect(),
+                covariance: cov,
+            }
+        })
+        .collect();
     let doc = Inspect {
+        schema: 1,
         file: model,
         dim: d,
-        components: net.len(),
-        regions: cfg
-            .regions()
-            .iter()
-            .map(|r| RegionOut {
-                name: r.name.clone(),
-                labels: r.labels.clone(),
-                min: r.min.clone(),
-                max: r.max.clone(),
-            })
-            .collect(),
-        config: serde_json::to_value(&raw).map_err(|e| CliError::Usage(e.to_string()))?,
-        effective: Effective {
-            v_min: cfg.v_min(),
-            sp_min: cfg.sp_min(),
-            novelty_threshold: cfg.threshold(),
-            sigma_ini: cfg.sigma_ini().to_vec(),
-        },
+        config: config_out(&net),
         stats: net.stats().clone(),
-        units: net
-            .components()
-            .map(|c| {
-                let cov = c.covariance();
-                ComponentOut {
-                    id: c.id(),
-                    prior: c.prior(),
-                    sp: c.sp(),
-                    age: c.age(),
-                    mean: c.mean().to_vec(),
-                    std: (0..d).map(|i| cov[i * d + i].max(0.0).sqrt()).collect(),
-                    silenced: c.is_silenced(),
-                }
-            })
-            .collect(),
+        components,
     };
     let mut out = std::io::stdout().lock();
     if json {
@@ -671,83 +876,104 @@ pub fn inspect(model: &str, json: bool) -> Result<()> {
         writeln!(out).map_err(write_err)?;
         return Ok(());
     }
-    let p = |out: &mut std::io::StdoutLock, s: String| writeln!(out, "{s}").map_err(write_err);
-    p(
-        &mut out,
-        format!("model {model}: D = {d}, {} components", net.len()),
-    )?;
-    p(&mut out, "regions:".into())?;
-    for r in &doc.regions {
-        p(
-            &mut out,
-            format!(
-                "  {:<12} columns [{}]  domain {}",
-                r.name,
-                r.labels.join(", "),
-                r.min
-                    .iter()
-                    .zip(&r.max)
-                    .map(|(a, b)| format!("[{a}, {b}]"))
-                    .collect::<Vec<_>>()
-                    .join(" ")
-            ),
-        )?;
+    let mut text = String::new();
+    use std::fmt::Write as _;
+    let c = &doc.config;
+    let _ = writeln!(
+        text,
+        "model {model}: D = {d}, {} components",
+        doc.components.len()
+    );
+    let _ = writeln!(text, "regions:");
+    for r in &c.regions {
+        let dom: Vec<String> = r
+            .min
+            .iter()
+            .zip(&r.max)
+            .map(|(a, b)| format!("[{}, {}]", fmt_num(*a), fmt_num(*b)))
+            .collect();
+        let _ = writeln!(
+            text,
+            "  {:<12} columns [{}]  domain {}",
+            r.name,
+            r.columns.join(", "),
+            dom.join(" ")
+        );
     }
-    p(
-        &mut out,
-        format!(
-            "config: delta {}, novelty {:?}, reconstruction {:?}, update {:?}, after create {:?}, \
-             engine {:?}, kernel {:?}, pd loss {:?}, raw densities {}, refresh every {}",
-            raw.delta,
-            raw.novelty,
-            raw.reconstruction,
-            raw.update_form,
-            raw.after_create,
-            raw.engine,
-            raw.kernel,
-            raw.pd_loss,
-            raw.raw_densities,
-            raw.refresh_every
-        ),
-    )?;
-    p(
-        &mut out,
-        format!(
-            "effective: v_min {}, sp_min {}, novelty threshold {}",
-            cfg.v_min(),
-            cfg.sp_min(),
-            cfg.threshold()
-        ),
-    )?;
-    let st = net.stats();
-    p(
-        &mut out,
-        format!(
-            "stats: learned {}, created {}, removed {}, pd violations {}",
-            st.learned, st.created, st.removed, st.pd_violations
-        ),
-    )?;
-    p(&mut out, "components:".into())?;
-    for c in &doc.units {
-        let fmt = |v: &[f64]| {
-            v.iter()
-                .map(|x| format!("{x:.6}"))
+    let _ = writeln!(
+        text,
+        "config: --delta {} --{} {} --reconstruction {} --removal {}{} --v-min {} --sp-min {} \
+         --update {} --after-create {} --pd-loss {} --engine {} --parallelism {} --refresh-every {}{}",
+        c.delta,
+        c.novelty,
+        c.novelty_parameter,
+        c.reconstruction,
+        c.removal,
+        c.rho.map_or(String::new(), |r| format!(" --rho {r}")),
+        c.v_min,
+        c.sp_min,
+        c.update,
+        c.after_create,
+        c.pd_loss,
+        c.engine,
+        c.parallelism,
+        c.refresh_every,
+        if c.raw_densities {
+            " --raw-densities"
+        } else {
+            ""
+        }
+    );
+    let st = &doc.stats;
+    let _ = writeln!(
+        text,
+        "stats: learned {}, created {}, removed {}, pd violations {}",
+        st.learned, st.created, st.removed, st.pd_violations
+    );
+    let _ = writeln!(text, "components:");
+    for comp in &doc.components {
+        let sd: Vec<f64> = (0..d)
+            .map(|i| comp.covariance[i * d + i].max(0.0).sqrt())
+            .collect();
+        let _ = writeln!(
+            text,
+            "  #{:<5} prior {:.4}  sp {:.2}  age {}{}",
+            comp.id,
+            comp.prior,
+            comp.sp,
+            comp.age,
+            if comp.silenced { "  (silenced)" } else { "" }
+        );
+        let _ = writeln!(
+            text,
+            "         mean [{}]",
+            comp.mean
+                .iter()
+                .map(|v| format!("{v:.6}"))
                 .collect::<Vec<_>>()
                 .join(", ")
-        };
-        p(
-            &mut out,
-            format!(
-                "  #{:<5} prior {:.4}  sp {:.3}  age {}{}\n         mean [{}]\n         std  [{}]",
-                c.id,
-                c.prior,
-                c.sp,
-                c.age,
-                if c.silenced { "  (silenced)" } else { "" },
-                fmt(&c.mean),
-                fmt(&c.std)
-            ),
-        )?;
+        );
+        let _ = writeln!(
+            text,
+            "         std  [{}]",
+            sd.iter()
+                .map(|v| format!("{v:.6}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        if d > 1 {
+            let _ = writeln!(text, "         correlations:");
+            for i in 0..d {
+                let row: Vec<String> = (0..d)
+                    .map(|j| {
+                        let r = comp.covariance[i * d + j] / (sd[i] * sd[j]).max(f64::MIN_POSITIVE);
+                        format!("{r:+.3}")
+                    })
+                    .collect();
+                let _ = writeln!(text, "           {}", row.join(" "));
+            }
+        }
     }
+    out.write_all(text.as_bytes()).map_err(write_err)?;
     Ok(())
 }

@@ -186,6 +186,14 @@ impl Table {
         Ok(true)
     }
 
+    /// The fields of the row last read, as text (for echoing rows unchanged).
+    pub fn raw(&self) -> Vec<String> {
+        self.record
+            .iter()
+            .map(|f| String::from_utf8_lossy(f).into_owned())
+            .collect()
+    }
+
     /// The line number of the row last read.
     pub fn line(&self) -> u64 {
         self.record.position().map_or(0, |p| p.line())

@@ -205,7 +205,29 @@ fn cluster_gives_one_component_per_blob() {
         seen.push(c);
     }
     let json = ok(&run(&["inspect", "--model", model, "--json"]));
-    assert!(json.contains("\"components\": 4"), "{json}");
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert_eq!(v["components"].as_array().unwrap().len(), 4, "{json}");
+    // The documented schema (docs/cli.md): the config in the flags' spellings, and every
+    // component's full mean and covariance, also per region.
+    assert_eq!(v["schema"], 1);
+    assert_eq!(v["config"]["novelty"], "beta");
+    assert_eq!(v["config"]["removal"], "rate");
+    let regions = v["config"]["regions"].as_array().unwrap();
+    let c = &v["components"][0];
+    assert_eq!(c["covariance"].as_array().unwrap().len(), 4);
+    for (r, part) in regions.iter().zip(c["regions"].as_array().unwrap()) {
+        let n = r["columns"].as_array().unwrap().len();
+        assert_eq!(part["covariance"].as_array().unwrap().len(), n * n);
+        assert_eq!(part["mean"].as_array().unwrap().len(), n);
+    }
+    for key in ["id", "prior", "sp", "age", "mean"] {
+        assert!(!c[key].is_null(), "{key}");
+    }
+    let text = ok(&run(&["inspect", "--model", model]));
+    assert!(
+        text.contains("correlations:") && text.contains("--removal rate"),
+        "{text}"
+    );
 }
 
 #[test]
@@ -413,15 +435,8 @@ fn help_prints_the_library_defaults() {
 
 fn components_of(model: &str) -> usize {
     let json = ok(&run(&["inspect", "--model", model, "--json"]));
-    let key = "\"components\":";
-    let at = json.find(key).expect("components in the JSON") + key.len();
-    json[at..]
-        .trim_start()
-        .split(|c: char| !c.is_ascii_digit())
-        .next()
-        .unwrap()
-        .parse()
-        .unwrap()
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    v["components"].as_array().unwrap().len()
 }
 
 /// `--removal off`, then `igmn compact --target-k 3` on three clusters, then `igmn refine`;
@@ -741,6 +756,102 @@ fn nothing_silently_wrong() {
     let msg = String::from_utf8_lossy(&out.stderr);
     assert!(
         !out.status.success() && msg.contains("column `b`") && msg.contains("2e300"),
+        "{msg}"
+    );
+    // Rows echo every input column (a label included), then the new ones; --only prints just
+    // the new ones; rows keep their order; cluster --learn starts a missing model.
+    let out = ok(&run(&["score", "--model", m3, lab.to_str().unwrap()]));
+    let lines: Vec<&str> = out.lines().collect();
+    assert_eq!(lines[0], "a,b,label,log_likelihood");
+    assert!(
+        lines[1].starts_with("0,0,1,") && lines[3].starts_with("2,0.5,1,"),
+        "{out}"
+    );
+    let out = ok(&run(&[
+        "cluster",
+        "--model",
+        m3,
+        lab.to_str().unwrap(),
+        "--only",
+    ]));
+    assert_eq!(out.lines().next().unwrap(), "component,posterior");
+    let summary = ok(&run(&[
+        "score",
+        "--model",
+        m3,
+        lab.to_str().unwrap(),
+        "--summary",
+    ]));
+    assert_eq!(summary.lines().count(), 2, "one CSV summary: {summary}");
+    let fresh = dir.path("fresh.igmn");
+    let fresh = fresh.to_str().unwrap();
+    assert!(
+        !run(&["cluster", "--model", fresh, ab.to_str().unwrap(), "--learn"])
+            .status
+            .success()
+    );
+    let out = ok(&run(&[
+        "cluster",
+        "--model",
+        fresh,
+        ab.to_str().unwrap(),
+        "--learn",
+        "--range-from-data",
+        "-q",
+    ]));
+    assert_eq!(out.lines().count(), 4);
+    assert!(std::path::Path::new(fresh).exists());
+    // Values far outside a ranges file: learned, and the model still answers.
+    let far = dir.write("far.csv", "a,b\n0,0\n0.5,0.5\n1e300,0.2\n0.3,0.3\n");
+    let rng = dir.write("rng.csv", "a,b\n0,0\n1,1\n");
+    let m4 = dir.path("m4.igmn");
+    let m4 = m4.to_str().unwrap();
+    ok(&run(&[
+        "learn",
+        far.to_str().unwrap(),
+        "--model",
+        m4,
+        "--ranges",
+        rng.to_str().unwrap(),
+        "--quiet",
+    ]));
+    let q = dir.write("q.csv", "a\n0.4\n");
+    ok(&run(&[
+        "recall",
+        "--model",
+        m4,
+        "--given",
+        "a",
+        "--predict",
+        "b",
+        q.to_str().unwrap(),
+    ]));
+    let printed = ok(&run(&["score", "--model", m4, far.to_str().unwrap()]));
+    assert!(
+        printed.contains("1e300,"),
+        "shortest form with an exponent: {printed}"
+    );
+    // Settings that churn get one warning with what to change.
+    let mut noisy = String::from("a,b\n");
+    for i in 0..400 {
+        let t = i as f64;
+        noisy.push_str(&format!("{},{}\n", (t * 0.7).sin(), (t * 1.3).cos()));
+    }
+    let noisy = dir.write("noisy.csv", &noisy);
+    let out = run(&[
+        "learn",
+        noisy.to_str().unwrap(),
+        "--model",
+        dir.path("n.igmn").to_str().unwrap(),
+        "--range-from-data",
+        "--delta",
+        "0.001",
+        "--eps-max",
+        "0.01",
+    ]);
+    let msg = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        out.status.success() && msg.matches("warning").count() == 1 && msg.contains("igmn tune"),
         "{msg}"
     );
     // Model-file errors name the file; a directory is not a model.
