@@ -77,7 +77,8 @@ enum Cmd {
         #[arg(long, value_enum, default_value_t = ReconArg::from(defaults().reconstruction))]
         reconstruction: ReconArg,
         /// Removal of spurious components (not in the paper): `rate` removes a component
-        /// older than v_min whose share of the evidence is below ρ (sp < ρ·age); `absolute`
+        /// that has seen more than v_min rows since its creation and explains less than a share ρ of
+        /// them (sp < ρ·rows since); `absolute`
         /// is the public FIGMN code's rule (sp < sp_min after v_min), which on shuffled
         /// multi-cluster streams forgets all but the last ~2D rows; `off` never removes.
         /// Removal forgets rarely visited parts of a stream.

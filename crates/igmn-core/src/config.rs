@@ -77,8 +77,8 @@ pub enum Novelty {
 /// The rule that removes spurious components (not in the paper: docs/algorithm.md §2.1).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub enum Removal {
-    /// A component older than v_min whose share of the evidence is below ρ, sp < ρ·age, is
-    /// removed: it scales with the stream, so every cluster with more than a fraction ρ of the
+    /// A component that has seen more than v_min vectors since its creation and whose share
+    /// of their evidence is below ρ, sp < ρ·(vectors since its creation), is removed: it scales with the stream, so every cluster with more than a fraction ρ of the
     /// vectors keeps its component however many clusters share the stream. Default (ρ = 0.01:
     /// measured on the benchmark streams, docs/bench/quality.md).
     Rate {

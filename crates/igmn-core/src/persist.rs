@@ -165,6 +165,9 @@ fn validate(file: ModelFile) -> Result<Igmn> {
         if !(c.sp >= 1.0 && c.sp.is_finite()) || c.age == 0 {
             return Err(bad("sp must be at least 1, age at least 1"));
         }
+        if c.born > file.stats.learned {
+            return Err(bad("created after the last learned vector"));
+        }
         if !(c.cond >= 1.0 && c.cond.is_finite()) {
             return Err(bad("condition estimate must be finite and at least 1"));
         }

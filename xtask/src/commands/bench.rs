@@ -17,6 +17,12 @@ const BENCHES: &[(&str, &str, &str, &str)] = &[
         "one pass with each removal rule, compaction, refinement, against batch EM",
     ),
     (
+        "cli",
+        "igmn-cli",
+        "throughput",
+        "igmn learn on CSV streams, rows per second under three settings",
+    ),
+    (
         "sim",
         "igmn-sim",
         "sim",

@@ -36,6 +36,10 @@ pub(crate) struct Component {
     pub sp: f64,
     /// Age v_j: number of updates since creation, plus one.
     pub age: u64,
+    /// The network's count of learned vectors when the component was created (or the
+    /// estimate for an inserted one): the rate rule measures its share of the evidence over
+    /// the vectors since then, updates or not.
+    pub born: u64,
     /// Rank-one updates since the last Cholesky re-derivation (fast engine).
     pub since_refresh: u32,
     /// Fast engine: an upper estimate of the scaled condition number of Λ — measured
@@ -88,6 +92,7 @@ impl PartialEq for Component {
             && self.log_det == o.log_det
             && self.sp == o.sp
             && self.age == o.age
+            && self.born == o.born
             && self.since_refresh == o.since_refresh
             && self.cond.to_bits() == o.cond.to_bits()
             && self.silenced == o.silenced
@@ -138,6 +143,7 @@ impl Component {
             log_det: log_det_ini,
             sp: 1.0,
             age: 1,
+            born: 0,
             since_refresh: 0,
             cond: 1.0,
             silenced: false,
@@ -201,6 +207,7 @@ impl Component {
             log_det: linalg::chol_logdet(&l, d),
             sp,
             age,
+            born: 0,
             since_refresh: 0,
             cond: 1.0,
             silenced: false,

@@ -119,8 +119,10 @@ impl Igmn {
             let m = gs[keep].merge(&gs[gone])?;
             let age = comps[keep].age.max(comps[gone].age);
             merges.push((comps[keep].id, comps[gone].id, c));
+            let born = comps[keep].born.min(comps[gone].born);
             comps[keep] =
                 Component::from_gaussian(comps[keep].id, &m.mean, &m.cov, m.weight, age, engine)?;
+            comps[keep].born = born;
             gs[keep] = m;
             alive[gone] = false;
             left -= 1;

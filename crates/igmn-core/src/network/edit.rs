@@ -32,7 +32,9 @@ impl Igmn {
         let d = self.dim();
         check_vector(mean, d)?;
         check_vector(cov, d * d)?;
-        let comp = Component::from_gaussian(self.next_id, mean, cov, sp, age, self.engine())?;
+        let mut comp = Component::from_gaussian(self.next_id, mean, cov, sp, age, self.engine())?;
+        // As if it had been created age − 1 vectors ago.
+        comp.born = self.stats.learned.saturating_sub(age - 1);
         self.next_id += 1;
         self.comps.push(comp);
         self.touch();
@@ -90,7 +92,9 @@ impl Igmn {
         let gb = self.component(b)?.gaussian();
         let m = ga.merge(&gb)?;
         let age = self.comps[pa].age.max(self.comps[pb].age);
-        let merged = Component::from_gaussian(a, &m.mean, &m.cov, m.weight, age, self.engine())?;
+        let mut merged =
+            Component::from_gaussian(a, &m.mean, &m.cov, m.weight, age, self.engine())?;
+        merged.born = self.comps[pa].born.min(self.comps[pb].born);
         self.comps[pa] = merged;
         self.comps.remove(pb);
         self.touch();

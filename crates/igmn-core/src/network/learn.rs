@@ -139,13 +139,15 @@ impl Igmn {
     fn push_new(&mut self, z: &[f64]) -> u64 {
         let id = self.next_id;
         self.next_id += 1;
-        self.comps.push(Component::create(
+        let mut c = Component::create(
             id,
             z,
             self.cfg.sigma_ini(),
             self.cfg.log_det_ini(),
             self.engine(),
-        ));
+        );
+        c.born = self.stats.learned;
+        self.comps.push(c);
         self.stats.created += 1;
         id
     }
@@ -344,9 +346,14 @@ impl Igmn {
             Removal::Absolute => self
                 .comps
                 .retain(|c| !((c.age as f64) > v_min && c.sp < sp_min)),
-            Removal::Rate { rho } => self
-                .comps
-                .retain(|c| !((c.age as f64) > v_min && c.sp < rho * c.age as f64)),
+            Removal::Rate { rho } => {
+                // Vectors seen since the component's creation, this one included.
+                let now = self.stats.learned + 1;
+                self.comps.retain(|c| {
+                    let seen = now.saturating_sub(c.born) as f64;
+                    !(seen > v_min && c.sp < rho * seen)
+                })
+            }
         }
         let removed = before - self.comps.len();
         self.stats.removed += removed as u64;

@@ -211,6 +211,8 @@ impl Igmn {
                     }
                     Component::from_gaussian(c.id, &mean, &cov, w.max(1.0), age, engine)
                 })?;
+            let mut comp = comp;
+            comp.born = c.born;
             next.push(comp);
         }
         self.comps = next;
