@@ -831,6 +831,22 @@ fn nothing_silently_wrong() {
         printed.contains("1e300,"),
         "shortest form with an exponent: {printed}"
     );
+    // A recall that cannot run writes nothing at all (not even the header).
+    let out = run(&[
+        "recall",
+        "--model",
+        m2,
+        "--given",
+        "a",
+        "--predict",
+        "a",
+        ab.to_str().unwrap(),
+    ]);
+    assert!(
+        !out.status.success() && out.stdout.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
     // Settings that churn get one warning with what to change.
     let mut noisy = String::from("a,b\n");
     for i in 0..400 {
