@@ -230,10 +230,19 @@ pub fn report(runs: &[Run], figure: &str) -> String {
         ));
     }
     s.push_str(&format!(
-        "\n![core-sine]({figure})\n\nIn the shuffled order a new component rarely sees a second \
-         nearby sample within v_min = 2D = 4 updates, so the removal rule (sp < sp_min = D + 1) \
-         prunes most of them and the fit stays coarse; IGMN is built for data flows such as the \
-         sweep.\n"
+        "\n![core-sine]({figure})\n\nThe removal rule is the library's default (a component \
+         that holds less than 1 % of the evidence of the vectors since its creation is removed, \
+         after 2D of them); `created` minus `removed` is what is left. Under the public code's \
+         absolute rule (sp < D + 1 after 2D updates) a shuffled stream loses most of its \
+         components young, because a new one rarely sees a second nearby sample within 4 \
+         updates; the rate rule keeps them.\n"
     ));
+    if let [a, b] = runs {
+        let (better, worse) = if a.rmse <= b.rmse { (a, b) } else { (b, a) };
+        s.push_str(&format!(
+            "\nIn this run the {:?} order recalls better (RMSE {:.4} against {:.4}).\n",
+            better.order, better.rmse, worse.rmse
+        ));
+    }
     s
 }
