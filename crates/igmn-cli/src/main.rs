@@ -194,6 +194,41 @@ enum Cmd {
         #[arg(long, short)]
         quiet: bool,
     },
+    /// Incremental concept formation (the paper's robot experiment) over a CSV flow: one
+    /// pass, the most likely component of each row as its concept. Prints the input columns,
+    /// then concept, label and posterior per row; the concept table on stderr. Labels name
+    /// the situation ("corridor", "wall at right", …) when the regions are 8 sonar ranges and 2
+    /// wheel speeds, and are `concept N` otherwise.
+    #[command(group(ArgGroup::new("domain").args(["range_from_data", "ranges"]).required(true)))]
+    Concepts {
+        /// CSV with a header row; `-` reads standard input.
+        data: String,
+        /// Regions, as for `learn` (e.g. "sonar:0-7,wheels:8-9") [default: one per column].
+        #[arg(long)]
+        regions: Option<String>,
+        /// Columns not to learn (e.g. a label), comma-separated.
+        #[arg(long, value_delimiter = ',')]
+        ignore: Vec<String>,
+        /// The domain of each column from a first pass over the file.
+        #[arg(long)]
+        range_from_data: bool,
+        /// A ranges file (two rows: minimum, maximum).
+        #[arg(long)]
+        ranges: Option<String>,
+        /// δ (the paper: 0.01).
+        #[arg(long, default_value_t = 0.01)]
+        delta: f64,
+        /// ε_max (the paper: 0.1).
+        #[arg(long, default_value_t = 0.1)]
+        eps_max: f64,
+        /// Columns holding the position (x, y) at each row, to say where each concept is active
+        /// (they are not learned): `--position x,y`.
+        #[arg(long, value_delimiter = ',')]
+        position: Vec<String>,
+        /// No concept table on stderr.
+        #[arg(long, short)]
+        quiet: bool,
+    },
     /// Find settings for a stream: learn a sample under a grid of δ (0.01, 0.05, 0.2),
     /// novelty criteria (ε_max 0.1, β 0.1, β 0.01) and removal rules (rate, absolute, off),
     /// in parallel; score each by the log-likelihood of every row before it is learned and of
@@ -438,6 +473,33 @@ fn main() {
             iters,
             quiet,
         } => run::refine(&model, &data, iters, quiet),
+        Cmd::Concepts {
+            data,
+            regions,
+            ignore,
+            range_from_data,
+            ranges,
+            delta,
+            eps_max,
+            position,
+            quiet,
+        } if position.is_empty() || position.len() == 2 => run::concepts(
+            &data,
+            regions,
+            &ignore,
+            if range_from_data {
+                Ranges::FromData
+            } else {
+                Ranges::File(ranges.unwrap_or_default())
+            },
+            delta,
+            eps_max,
+            (position.len() == 2).then(|| (position[0].clone(), position[1].clone())),
+            quiet,
+        ),
+        Cmd::Concepts { .. } => Err(igmn_cli::CliError::Usage(
+            "--position takes two columns: --position X,Y".into(),
+        )),
         Cmd::Tune {
             data,
             rows,

@@ -899,3 +899,76 @@ fn nothing_silently_wrong() {
         "{msg}"
     );
 }
+
+/// `igmn concepts` on a sonar-like log with positions and a label column: one concept per
+/// regime, Pioneer labels, every row echoed in order, the concept table on stderr.
+#[test]
+fn concepts_on_a_sonar_log() {
+    let dir = Dir::new("concepts");
+    let regimes = [
+        [1.0, 1.3, 2.0, 5.0, 5.0, 2.0, 1.3, 1.0, 0.4, 0.4],
+        [5.0, 5.0, 5.0, 5.0, 5.0, 2.0, 1.3, 1.0, 0.4, 0.4],
+    ];
+    let mut csv = String::from("s0,s1,s2,s3,s4,s5,s6,s7,vl,vr,x,y,place\n");
+    for t in 0..240 {
+        let r = (t / 60) % 2;
+        let row: Vec<String> = regimes[r]
+            .iter()
+            .enumerate()
+            .map(|(i, v)| format!("{}", v + 0.01 * ((t as f64) * 0.7 + i as f64).sin()))
+            .collect();
+        csv.push_str(&format!(
+            "{},{},{},{}\n",
+            row.join(","),
+            t as f64 * 0.1,
+            r,
+            ["hall", "door"][r]
+        ));
+    }
+    // Ranges: sonars 0.1–5 m, wheels ±0.5 m/s (and the position columns, not learned).
+    let ranges = dir.write(
+        "r.csv",
+        "s0,s1,s2,s3,s4,s5,s6,s7,vl,vr,x,y,place\n0.1,0.1,0.1,0.1,0.1,0.1,0.1,0.1,-0.5,-0.5,0,0,0\n5,5,5,5,5,5,5,5,0.5,0.5,30,2,1\n",
+    );
+    let data = dir.write("log.csv", &csv);
+    let out = bin()
+        .args([
+            "concepts",
+            data.to_str().unwrap(),
+            "--regions",
+            "sonar:0-7,wheels:8-9",
+            "--position",
+            "x,y",
+            "--ignore",
+            "place",
+            "--ranges",
+            ranges.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let text = ok(&out);
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 241);
+    assert!(lines[0].ends_with(",place,concept,label,posterior"));
+    assert!(lines[1].contains(",hall,0,corridor,"), "{}", lines[1]);
+    assert!(lines[61].contains(",door,1,bifurcation,"), "{}", lines[61]);
+    let table = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        table.contains("2 concepts") && table.contains("corridor"),
+        "{table}"
+    );
+    // Without --ignore the label column is an error, not silently learned or dropped.
+    let bad = bin()
+        .args([
+            "concepts",
+            data.to_str().unwrap(),
+            "--regions",
+            "sonar:0-7,wheels:8-9",
+            "--position",
+            "x,y",
+            "--range-from-data",
+        ])
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+}

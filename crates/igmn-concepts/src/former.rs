@@ -201,6 +201,15 @@ impl ConceptFormer {
         Ok(self.net.components().map(|c| c.id()).zip(p).collect())
     }
 
+    /// The current label of concept `id` (`None` if it is not alive).
+    pub fn label(&self, id: u64) -> Option<String> {
+        let c = self.net.component(id).ok()?;
+        Some(match &self.layout {
+            Some(l) => label_pioneer(l, c.mean()),
+            None => format!("concept {id}"),
+        })
+    }
+
     /// The concepts alive now, in creation order, described.
     pub fn concepts(&self) -> Vec<Concept> {
         let regions = self.net.config().regions();
