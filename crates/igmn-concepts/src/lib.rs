@@ -26,6 +26,8 @@
 //! ```
 
 mod aravq;
+#[cfg(feature = "experiments")]
+pub mod experiments;
 mod former;
 mod kmeans;
 mod label;

@@ -33,11 +33,28 @@ fn sim_worlds(dir: &Path, _quick: bool) -> Result<String, String> {
     Ok(experiments::sim_worlds::report(&laps, file))
 }
 
+fn concepts(dir: &Path, quick: bool) -> Result<String, String> {
+    let r = experiments::concepts::run(quick)?;
+    let file = "concepts.png";
+    experiments::concepts::figure(&r, &dir.join(file))?;
+    let sub = dir.join("concepts");
+    std::fs::create_dir_all(&sub).map_err(|e| e.to_string())?;
+    let json = serde_json::to_string_pretty(&experiments::concepts::results_json(&r))
+        .map_err(|e| e.to_string())?;
+    std::fs::write(sub.join("results.json"), json).map_err(|e| e.to_string())?;
+    Ok(experiments::concepts::report(&r, file))
+}
+
 const EXPERIMENTS: &[Experiment] = &[
     Experiment {
         name: "core-sine",
         about: "igmn-core: learn y = sin x in one pass of 2,000 samples, recall y from x",
         run: core_sine,
+    },
+    Experiment {
+        name: "concepts",
+        about: "concept formation in worlds (a) and (b): IGMN, ARAVQ, k-means (paper Figs. 3-4)",
+        run: concepts,
     },
     Experiment {
         name: "sim-worlds",

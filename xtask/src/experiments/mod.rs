@@ -1,6 +1,7 @@
 //! Experiments run by `cargo xtask reproduce`: each is a settings struct (the paper's values as
 //! defaults), a runner returning a results struct, and separate code drawing its figures.
 
+pub mod concepts;
 pub mod core_sine;
 pub mod plot;
 pub mod sim_worlds;
