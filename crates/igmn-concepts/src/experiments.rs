@@ -66,8 +66,11 @@ pub fn regions() -> Vec<Region> {
     ]
 }
 
+/// One step of a flow: the vector z and the true position (x, y).
+pub type FlowStep = (Vec<f64>, (f64, f64));
+
 /// The flow of one wall-follower lap: (z, position) per step.
-pub fn flow(world: &World, sensor_seed: u64) -> Result<Vec<(Vec<f64>, (f64, f64))>, String> {
+pub fn flow(world: &World, sensor_seed: u64) -> Result<Vec<FlowStep>, String> {
     let mut s = LapSettings::wall_follower();
     s.sensor_seed = sensor_seed;
     let lap = record_lap(world, &s).map_err(|e| e.to_string())?;
