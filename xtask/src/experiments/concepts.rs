@@ -175,7 +175,7 @@ pub fn figure(r: &Results, path: &Path) -> Result<(), String> {
             let mut freq: Vec<(usize, usize)> = (0..n_classes)
                 .map(|k| (k, seq.iter().filter(|&&c| c == k).count()))
                 .collect();
-            freq.sort_by(|a, b| b.1.cmp(&a.1));
+            freq.sort_by_key(|f| std::cmp::Reverse(f.1));
             let named: Vec<usize> = freq.iter().take(10).map(|f| f.0).collect();
             for k in 0..n_classes {
                 let col = PALETTE[k % PALETTE.len()];
@@ -293,7 +293,7 @@ pub fn report(r: &Results, figure: &str) -> String {
                 None => m.push((c.label.clone(), 1)),
             }
         }
-        m.sort_by(|x, y| y.1.cmp(&x.1));
+        m.sort_by_key(|e| std::cmp::Reverse(e.1));
         m.iter()
             .map(|(l, n)| format!("{l} ×{n}"))
             .collect::<Vec<_>>()
