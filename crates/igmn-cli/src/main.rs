@@ -247,6 +247,9 @@ enum Cmd {
         /// Stop a setting whose model passes this many components.
         #[arg(long, default_value_t = 300)]
         max_k: usize,
+        /// Columns not to use (e.g. a label), comma-separated.
+        #[arg(long, value_delimiter = ',')]
+        ignore: Vec<String>,
         /// No progress bar, no recommendation on stderr.
         #[arg(long)]
         quiet: bool,
@@ -505,8 +508,9 @@ fn main() {
             rows,
             holdout,
             max_k,
+            ignore,
             quiet,
-        } => igmn_cli::tune::tune(&data, rows, holdout, max_k, quiet),
+        } => igmn_cli::tune::tune(&data, rows, holdout, max_k, &ignore, quiet),
         Cmd::Inspect { model, json } => run::inspect(&model, json),
     };
     if let Err(e) = result {

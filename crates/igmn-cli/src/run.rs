@@ -98,7 +98,11 @@ fn load_model(path: &str) -> Result<Igmn> {
 }
 
 /// The indices of the `--ignore` columns (names or indices of `header`).
-fn ignored_columns(ignore: &[String], header: &[String], file: &str) -> Result<Vec<usize>> {
+pub(crate) fn ignored_columns(
+    ignore: &[String],
+    header: &[String],
+    file: &str,
+) -> Result<Vec<usize>> {
     ignore
         .iter()
         .map(|c| {
@@ -164,8 +168,10 @@ pub fn learn(args: LearnArgs) -> Result<()> {
             if args.regions.is_some() {
                 given.push("regions");
             }
-            if args.ranges.is_some() {
-                given.push("ranges");
+            match args.ranges {
+                Some(Ranges::FromData) => given.push("range-from-data"),
+                Some(Ranges::File(_)) => given.push("ranges"),
+                None => {}
             }
             return Err(CliError::Usage(format!(
                 "{} exists, so learning continues it with its own settings; --{} would be \
@@ -206,12 +212,14 @@ pub fn learn(args: LearnArgs) -> Result<()> {
                             .into(),
                     ));
                 }
-                let r = ranges_from_data(&args.data)?;
+                let r = ranges_from_data(&args.data, &ignored)?;
                 table = Table::open(&args.data)?;
                 r
             }
         };
         let header = table.header().to_vec();
+        let learned: Vec<usize> = specs.iter().flat_map(|s| s.columns.clone()).collect();
+        crate::table::require_ranges(&lo, &learned, &header, "the ranges")?;
         let delta = args.config.delta;
         for s in &specs {
             for &c in &s.columns {
@@ -247,6 +255,13 @@ pub fn learn(args: LearnArgs) -> Result<()> {
     };
     let cols = model_columns(&net, &table)?;
     let ignored = ignored_columns(&args.ignore, table.header(), table.name())?;
+    if let Some(&c) = ignored.iter().find(|c| cols.contains(c)) {
+        return Err(CliError::Usage(format!(
+            "column `{}` is learned by the model (or named by --regions), so it cannot be \
+             --ignore'd",
+            table.header()[c]
+        )));
+    }
     check_all_columns_used(&cols, &ignored, &table)?;
     let bar = progress(&table, args.quiet);
     let width = cols.len();
@@ -316,19 +331,24 @@ fn churn_warning(net: &Igmn, rows: u64) -> Option<String> {
     })
 }
 
-/// Minimum and maximum of every column of a file (the first pass of `--range-from-data`).
-fn ranges_from_data(path: &str) -> Result<(Vec<f64>, Vec<f64>)> {
+/// Minimum and maximum of every column of a file but the `skip` ones (the first pass of
+/// `--range-from-data`; skipped columns, e.g. labels, are not parsed and get NaN).
+fn ranges_from_data(path: &str, skip: &[usize]) -> Result<(Vec<f64>, Vec<f64>)> {
     let mut t = Table::open(path)?;
     let n = t.header().len();
-    let cols: Vec<usize> = (0..n).collect();
-    let mut lo = vec![f64::INFINITY; n];
-    let mut hi = vec![f64::NEG_INFINITY; n];
-    let mut z = vec![0.0; n];
+    let cols: Vec<usize> = (0..n).filter(|c| !skip.contains(c)).collect();
+    let mut lo = vec![f64::NAN; n];
+    let mut hi = vec![f64::NAN; n];
+    for &c in &cols {
+        lo[c] = f64::INFINITY;
+        hi[c] = f64::NEG_INFINITY;
+    }
+    let mut z = vec![0.0; cols.len()];
     let mut rows = 0;
     while t.next_row(&cols, &mut z)? {
-        for i in 0..n {
-            lo[i] = lo[i].min(z[i]);
-            hi[i] = hi[i].max(z[i]);
+        for (k, &i) in cols.iter().enumerate() {
+            lo[i] = lo[i].min(z[k]);
+            hi[i] = hi[i].max(z[k]);
         }
         rows += 1;
     }
@@ -338,7 +358,7 @@ fn ranges_from_data(path: &str) -> Result<(Vec<f64>, Vec<f64>)> {
             msg: "no data rows to take ranges from".into(),
         });
     }
-    for i in 0..n {
+    for &i in &cols {
         if lo[i] >= hi[i] {
             return Err(CliError::Spec(format!(
                 "{path}: column `{}` is constant ({}) over the file, so its range is empty; \
@@ -425,7 +445,9 @@ pub fn recall(
         .collect();
     head.extend(plabels.iter().cloned());
     head.extend(plabels.iter().map(|l| format!("{l}_std")));
-    w.write_record(&head).map_err(write_err)?;
+    // The header goes out with the first row (or at the end): an error on row 1 leaves
+    // standard output empty.
+    let mut pending_head = Some(head);
     let flush_each = table.is_stdin();
     let mut written = 0u64;
     while table
@@ -439,10 +461,19 @@ pub fn recall(
         let mut rec: Vec<String> = if only { Vec::new() } else { table.raw() };
         rec.extend(est.mean.iter().map(|&v| fmt_num(v)));
         rec.extend(est.std_dev().iter().map(|&v| fmt_num(v)));
+        if let Some(h) = pending_head.take() {
+            w.write_record(&h).map_err(write_err)?;
+        }
         w.write_record(&rec).map_err(write_err)?;
         if flush_each {
+            if let Some(h) = pending_head.take() {
+                w.write_record(&h).map_err(write_err)?;
+            }
             w.flush().map_err(write_err)?;
         }
+    }
+    if let Some(h) = pending_head.take() {
+        w.write_record(&h).map_err(write_err)?;
     }
     w.flush().map_err(write_err)?;
     Ok(())
@@ -473,7 +504,7 @@ pub fn cluster(
                         "--range-from-data needs two passes over a file, not standard input".into(),
                     ));
                 }
-                let r = ranges_from_data(data)?;
+                let r = ranges_from_data(data, &[])?;
                 table = Table::open(data)?;
                 r
             }
@@ -504,7 +535,9 @@ pub fn cluster(
     };
     head.push("component".into());
     head.push("posterior".into());
-    w.write_record(&head).map_err(write_err)?;
+    // The header goes out with the first row (or at the end): an error on row 1 leaves
+    // standard output empty.
+    let mut pending_head = Some(head);
     let mut z = vec![0.0; cols.len()];
     let flush_each = table.is_stdin();
     let bar = progress(&table, quiet);
@@ -522,8 +555,14 @@ pub fn cluster(
         let mut rec: Vec<String> = if only { Vec::new() } else { table.raw() };
         rec.push(id.to_string());
         rec.push(fmt_num(p));
+        if let Some(h) = pending_head.take() {
+            w.write_record(&h).map_err(write_err)?;
+        }
         w.write_record(&rec).map_err(write_err)?;
         if flush_each {
+            if let Some(h) = pending_head.take() {
+                w.write_record(&h).map_err(write_err)?;
+            }
             w.flush().map_err(write_err)?;
         }
         rows += 1;
@@ -535,6 +574,9 @@ pub fn cluster(
     }
     if let Some(b) = bar {
         b.finish_and_clear();
+    }
+    if let Some(h) = pending_head.take() {
+        w.write_record(&h).map_err(write_err)?;
     }
     w.flush().map_err(write_err)?;
     if learn {
@@ -643,6 +685,7 @@ pub fn score(model: &str, data: &str, summary: bool, only: bool, quiet: bool) ->
     let mut table = Table::open(data)?;
     let cols = model_columns(&net, &table)?;
     let mut w = stdout_writer();
+    let mut pending_head: Option<Vec<String>> = None;
     if !summary {
         let mut head: Vec<String> = if only {
             Vec::new()
@@ -650,7 +693,9 @@ pub fn score(model: &str, data: &str, summary: bool, only: bool, quiet: bool) ->
             table.header().to_vec()
         };
         head.push("log_likelihood".into());
-        w.write_record(&head).map_err(write_err)?;
+        // The header goes out with the first row (or at the end): an error on row 1 leaves
+        // standard output empty.
+        pending_head = Some(head);
     }
     let mut z = vec![0.0; cols.len()];
     let (mut n, mut sum, mut min) = (0u64, 0.0, f64::INFINITY);
@@ -668,19 +713,38 @@ pub fn score(model: &str, data: &str, summary: bool, only: bool, quiet: bool) ->
         if !summary {
             let mut rec: Vec<String> = if only { Vec::new() } else { table.raw() };
             rec.push(fmt_num(ll));
+            if let Some(h) = pending_head.take() {
+                w.write_record(&h).map_err(write_err)?;
+            }
             w.write_record(&rec).map_err(write_err)?;
             if flush_each {
+                if let Some(h) = pending_head.take() {
+                    w.write_record(&h).map_err(write_err)?;
+                }
                 w.flush().map_err(write_err)?;
             }
         }
     }
+    if let Some(h) = pending_head.take() {
+        w.write_record(&h).map_err(write_err)?;
+    }
     w.flush().map_err(write_err)?;
+    if n == 0 && summary {
+        return Err(CliError::Empty {
+            file: data.into(),
+            msg: "no data rows to summarise".into(),
+        });
+    }
     let mean = if n > 0 { sum / n as f64 } else { f64::NAN };
     if summary {
         println!("rows,mean_log_likelihood,min_log_likelihood");
         println!("{n},{},{}", fmt_num(mean), fmt_num(min));
     } else if !quiet {
-        eprintln!("mean log-likelihood {mean} over {n} rows (minimum {min})");
+        eprintln!(
+            "mean log-likelihood {} over {n} rows (minimum {})",
+            fmt_num(mean),
+            fmt_num(min)
+        );
     }
     Ok(())
 }
@@ -1019,12 +1083,13 @@ pub fn concepts(
                     "--range-from-data needs two passes over a file, not standard input".into(),
                 ));
             }
-            let r = ranges_from_data(data)?;
+            let r = ranges_from_data(data, &skip)?;
             table = Table::open(data)?;
             r
         }
     };
     let header = table.header().to_vec();
+    crate::table::require_ranges(&lo, &used, &header, "the ranges")?;
     let regs: Vec<Region> = specs
         .iter()
         .map(|s| {
@@ -1050,7 +1115,9 @@ pub fn concepts(
     let mut w = stdout_writer();
     let mut head = table.header().to_vec();
     head.extend(["concept".into(), "label".into(), "posterior".into()]);
-    w.write_record(&head).map_err(write_err)?;
+    // The header goes out with the first row (or at the end): an error on row 1 leaves
+    // standard output empty.
+    let mut pending_head = Some(head);
     let mut vals = vec![0.0; cols.len()];
     let d = used.len();
     let mut rows = 0u64;
@@ -1066,8 +1133,14 @@ pub fn concepts(
         rec.push(step.concept.to_string());
         rec.push(former.label(step.concept).unwrap_or_default());
         rec.push(fmt_num(step.posterior));
+        if let Some(h) = pending_head.take() {
+            w.write_record(&h).map_err(write_err)?;
+        }
         w.write_record(&rec).map_err(write_err)?;
         rows += 1;
+    }
+    if let Some(h) = pending_head.take() {
+        w.write_record(&h).map_err(write_err)?;
     }
     w.flush().map_err(write_err)?;
     if !quiet {

@@ -13,6 +13,11 @@ pub fn set_no_header(on: bool) {
     NO_HEADER.store(on, std::sync::atomic::Ordering::Relaxed);
 }
 
+/// Whether `--no-header` is in force.
+pub fn no_header() -> bool {
+    NO_HEADER.load(std::sync::atomic::Ordering::Relaxed)
+}
+
 /// A CSV source (a file, or `-` for standard input) read row by row.
 pub struct Table {
     name: String,
@@ -283,16 +288,33 @@ pub fn read_ranges(path: &str, header: &[String]) -> Result<(Vec<f64>, Vec<f64>)
             }
             let mut out_lo = Vec::with_capacity(header.len());
             let mut out_hi = Vec::with_capacity(header.len());
+            // A column the file does not name gets no range (NaN): an error only if it is
+            // learned (`require_ranges`), so ignored columns need none.
             for h in header {
-                let i = names
-                    .iter()
-                    .position(|n| n == h)
-                    .ok_or_else(|| spec(format!("no range for column `{h}`")))?;
-                out_lo.push(lo[i]);
-                out_hi.push(hi[i]);
+                match names.iter().position(|n| n == h) {
+                    Some(i) => {
+                        out_lo.push(lo[i]);
+                        out_hi.push(hi[i]);
+                    }
+                    None => {
+                        out_lo.push(f64::NAN);
+                        out_hi.push(f64::NAN);
+                    }
+                }
             }
             Ok((out_lo, out_hi))
         }
+    }
+}
+
+/// Refuses learned columns without a range (a ranges file that does not name them).
+pub fn require_ranges(lo: &[f64], cols: &[usize], header: &[String], source: &str) -> Result<()> {
+    match cols.iter().find(|&&c| lo[c].is_nan()) {
+        Some(&c) => Err(CliError::Spec(format!(
+            "{source}: no range for column `{}`",
+            header[c]
+        ))),
+        None => Ok(()),
     }
 }
 

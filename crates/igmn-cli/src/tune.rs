@@ -70,14 +70,24 @@ pub fn grid() -> Vec<(f64, Novelty, Removal)> {
 /// sample), holds out the last `holdout` fraction, runs the grid in parallel, prints the table
 /// best first and the recommended flags. A setting whose model passes `max_k` components is
 /// stopped (it is too slow to be a good choice, and its row says so).
-pub fn tune(data: &str, max_rows: usize, holdout: f64, max_k: usize, quiet: bool) -> Result<()> {
+pub fn tune(
+    data: &str,
+    max_rows: usize,
+    holdout: f64,
+    max_k: usize,
+    ignore: &[String],
+    quiet: bool,
+) -> Result<()> {
     if !(holdout > 0.0 && holdout < 1.0) {
         return Err(CliError::Usage("--holdout must lie in (0, 1)".into()));
     }
     let mut table = Table::open(data)?;
-    let names = table.header().to_vec();
+    let ignored = crate::run::ignored_columns(ignore, table.header(), table.name())?;
+    let cols: Vec<usize> = (0..table.header().len())
+        .filter(|c| !ignored.contains(c))
+        .collect();
+    let names: Vec<String> = cols.iter().map(|&c| table.header()[c].clone()).collect();
     let d = names.len();
-    let cols: Vec<usize> = (0..d).collect();
     let mut rows: Vec<Vec<f64>> = Vec::new();
     let mut z = vec![0.0; d];
     while rows.len() < max_rows && table.next_row(&cols, &mut z)? {
@@ -128,9 +138,23 @@ pub fn tune(data: &str, max_rows: usize, holdout: f64, max_k: usize, quiet: bool
             .cmp(&b.stopped)
             .then(b.held_out.total_cmp(&a.held_out))
     });
-    println!("delta,novelty,removal,k,prequential_log_lik,held_out_log_lik,rows_per_s,stopped");
+    use std::io::Write as _;
+    let mut out = std::io::stdout().lock();
+    let pipe = |e: std::io::Error| {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            CliError::BrokenPipe
+        } else {
+            CliError::io("<stdout>", e)
+        }
+    };
+    writeln!(
+        out,
+        "delta,novelty,removal,k,prequential_log_lik,held_out_log_lik,rows_per_s,stopped"
+    )
+    .map_err(pipe)?;
     for t in &trials {
-        println!(
+        writeln!(
+            out,
             "{},{},{},{},{},{},{:.0},{}",
             t.delta,
             match t.novelty {
@@ -148,18 +172,39 @@ pub fn tune(data: &str, max_rows: usize, holdout: f64, max_k: usize, quiet: bool
             t.held_out,
             t.rows_per_s,
             t.stopped
-        );
+        )
+        .map_err(pipe)?;
     }
+    out.flush().map_err(pipe)?;
     if !quiet {
         let best = &trials[0];
+        // A command that runs as printed: a file (ranges from data need two passes), and
+        // --no-header when this run had it.
+        let file = if data == "-" { "DATA_FILE" } else { data };
+        let nh = if crate::table::no_header() {
+            " --no-header"
+        } else {
+            ""
+        };
+        let ig = if ignore.is_empty() {
+            String::new()
+        } else {
+            format!(" --ignore {}", ignore.join(","))
+        };
         eprintln!(
-            "{} training rows, {} held out; best held-out mean log-likelihood {:.4} with K = {}:\n  igmn learn {data} --model MODEL --range-from-data {}",
+            "{} training rows, {} held out; best held-out mean log-likelihood {:.4} with K = {}:\n  igmn learn {file} --model MODEL --range-from-data{nh}{ig} {}",
             train.len(),
             test.len(),
             best.held_out,
             best.k,
             best.flags()
         );
+        if train.len() < 1000 {
+            eprintln!(
+                "  (from only {} training rows: read more with --rows)",
+                train.len()
+            );
+        }
     }
     Ok(())
 }

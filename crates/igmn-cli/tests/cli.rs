@@ -561,6 +561,9 @@ fn tune_prints_the_grid_and_flags_learn_accepts() {
         .split("--range-from-data")
         .nth(1)
         .expect("a recommendation")
+        .lines()
+        .next()
+        .unwrap()
         .trim();
     let model = dir.path("m.igmn");
     let mut args = vec![
@@ -971,4 +974,110 @@ fn concepts_on_a_sonar_log() {
         .output()
         .unwrap();
     assert!(!bad.status.success());
+}
+
+/// What a new user met (second review): --ignore with either source of ranges, an --ignore that
+/// contradicts the model, recall without --given, tune on a labelled file and into a closed
+/// pipe, an error on the first row leaving stdout empty, an empty summary.
+#[test]
+fn second_review_findings() {
+    let dir = Dir::new("review");
+    let mut csv = String::from("u,v,label\n");
+    for i in 0..300 {
+        let c = i % 3;
+        let t = i as f64;
+        csv.push_str(&format!(
+            "{},{},{}\n",
+            4.0 * c as f64 + 0.3 * (t * 0.37).sin(),
+            (t * 0.91).cos(),
+            ["a", "b", "c"][c]
+        ));
+    }
+    let data = dir.write("blobs.csv", &csv);
+    let data = data.to_str().unwrap();
+    let m = dir.path("m.igmn");
+    let m = m.to_str().unwrap();
+    ok(&run(&[
+        "learn",
+        data,
+        "--model",
+        m,
+        "--range-from-data",
+        "--ignore",
+        "label",
+        "--quiet",
+    ]));
+    let ranges = dir.write("r.csv", "u,v\n-1,-1.5\n10,1.5\n");
+    let m2 = dir.path("m2.igmn");
+    ok(&run(&[
+        "learn",
+        data,
+        "--model",
+        m2.to_str().unwrap(),
+        "--ranges",
+        ranges.to_str().unwrap(),
+        "--ignore",
+        "label",
+        "--quiet",
+    ]));
+    // An ignore of a learned column is an error, not silently dropped.
+    let nums = dir.write("n.csv", "u,v\n0,0\n1,1\n");
+    let out = run(&[
+        "learn",
+        nums.to_str().unwrap(),
+        "--model",
+        m,
+        "--ignore",
+        "v",
+    ]);
+    assert!(
+        !out.status.success()
+            && String::from_utf8_lossy(&out.stderr).contains("cannot be --ignore'd")
+    );
+    // Recall with no given region: the prior mixture, no panic.
+    let out = run(&["recall", "--model", m, "--predict", "u", data]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // tune on a labelled file; into a closed pipe it exits quietly.
+    let out = run(&["tune", data, "--ignore", "label"]);
+    ok(&out);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--ignore label"));
+    let mut child = bin()
+        .args(["tune", data, "--ignore", "label", "--quiet"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    assert!(
+        !String::from_utf8_lossy(&out.stderr).contains("panicked"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // A bad first row: nothing on stdout.
+    let bad = dir.write("bad.csv", "u,v,label\n,1,a\n");
+    let out = run(&["score", "--model", m, bad.to_str().unwrap()]);
+    assert!(!out.status.success() && out.stdout.is_empty());
+    // An empty file cannot be summarised.
+    let empty = dir.write("e.csv", "u,v,label\n");
+    assert!(
+        !run(&["score", "--model", m, empty.to_str().unwrap(), "--summary"])
+            .status
+            .success()
+    );
+    // The continuing message names the flag that was given.
+    let out = run(&[
+        "learn",
+        data,
+        "--model",
+        m,
+        "--range-from-data",
+        "--ignore",
+        "label",
+    ]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--range-from-data would be ignored"));
 }

@@ -13,6 +13,9 @@
 pub(crate) fn sym_matvec(m: &[f64], x: &[f64], out: &mut [f64]) {
     let n = x.len();
     debug_assert_eq!(m.len(), n * n);
+    if n == 0 {
+        return;
+    }
     let out = &mut out[..n];
     out.iter_mut().for_each(|o| *o = 0.0);
     for (row, &xj) in m.chunks_exact(n).zip(x) {
