@@ -3,8 +3,8 @@
 use clap::{ArgGroup, CommandFactory, FromArgMatches, Parser, Subcommand, ValueEnum};
 use igmn_cli::run::{self, LearnArgs, Ranges};
 use igmn_core::{
-    AfterCreate, Engine, IgmnConfig, Kernel, Novelty, Parallelism, PdLoss, Reconstruction,
-    UpdateForm,
+    AfterCreate, Engine, IgmnConfig, Kernel, Novelty, Parallelism, PdLoss, PosteriorForm,
+    Reconstruction, UpdateForm,
 };
 
 fn defaults() -> IgmnConfig {
@@ -99,6 +99,10 @@ enum Cmd {
         /// Covariance update form.
         #[arg(long, value_enum, default_value_t = UpdateArg::from(defaults().update_form))]
         update: UpdateArg,
+        /// Density behind the learning posterior: the joint Gaussian, or the paper's eq. 3
+        /// product of the region marginals.
+        #[arg(long, value_enum, default_value_t = PostArg::from(defaults().posterior))]
+        posterior: PostArg,
         /// Whether the other components are also updated right after a creation.
         #[arg(long, value_enum, default_value_t = AfterArg::from(defaults().after_create))]
         after_create: AfterArg,
@@ -324,6 +328,7 @@ enum RemovalArg {
 }
 
 mirror!(UpdateArg, UpdateForm { Exact => Exact, Paper => Paper });
+mirror!(PostArg, PosteriorForm { Joint => Joint, RegionProduct => RegionProduct });
 mirror!(AfterArg, AfterCreate { Nothing => Nothing, UpdateAll => UpdateAll });
 mirror!(EngineArg, Engine { Fast => Fast, Naive => Naive });
 mirror!(KernelArg, Kernel { Scalar => Scalar, Faer => Faer });
@@ -343,6 +348,7 @@ const CONFIG_OPTIONS: &[&str] = &[
     "v_min",
     "sp_min",
     "update",
+    "posterior",
     "after_create",
     "pd_loss",
     "raw_densities",
@@ -375,6 +381,7 @@ fn main() {
             v_min,
             sp_min,
             update,
+            posterior,
             after_create,
             pd_loss,
             raw_densities,
@@ -403,6 +410,7 @@ fn main() {
                 .novelty(novelty)
                 .reconstruction(reconstruction.into())
                 .update_form(update.into())
+                .posterior(posterior.into())
                 .after_create(after_create.into())
                 .pd_loss(pd_loss.into())
                 .raw_densities(raw_densities)

@@ -778,6 +778,7 @@ struct ConfigOut {
     novelty_threshold: f64,
     reconstruction: &'static str,
     removal: &'static str,
+    #[serde(skip_serializing_if = "Option::is_none")]
     rho: Option<f64>,
     v_min: f64,
     sp_min: f64,
