@@ -8,7 +8,7 @@
 //! of a step is read from that step's learning posterior (after scoring, a concept created for
 //! the step included); counts are the components alive at the end, created counts are given too.
 
-use igmn_sim::{LapSettings, World, record_lap};
+use igmn_sim::{LapSettings, SonarArray, World, record_lap};
 use std::time::Instant;
 
 use crate::{Aravq, AravqConfig, ConceptConfig, ConceptFormer, kmeans};
@@ -71,8 +71,18 @@ pub type FlowStep = (Vec<f64>, (f64, f64));
 
 /// The flow of one wall-follower lap: (z, position) per step.
 pub fn flow(world: &World, sensor_seed: u64) -> Result<Vec<FlowStep>, String> {
+    flow_with(world, sensor_seed, SonarArray::pioneer())
+}
+
+/// [`flow`] with another sonar model (e.g. no missed echoes, specular walls).
+pub fn flow_with(
+    world: &World,
+    sensor_seed: u64,
+    sonar: SonarArray,
+) -> Result<Vec<FlowStep>, String> {
     let mut s = LapSettings::wall_follower();
     s.sensor_seed = sensor_seed;
+    s.sonar = sonar;
     let lap = record_lap(world, &s).map_err(|e| e.to_string())?;
     if !lap.complete {
         return Err(format!(
@@ -152,6 +162,33 @@ pub fn count(world: &World, cfg: ConceptConfig, seed: u64) -> Result<(usize, u64
         f.observe(&z, Some(p)).map_err(|e| e.to_string())?;
     }
     Ok((f.concepts().len(), f.network().stats().created))
+}
+
+/// [`count`] on a flow of another sonar model.
+pub fn count_with(
+    world: &World,
+    cfg: ConceptConfig,
+    seed: u64,
+    sonar: SonarArray,
+) -> Result<(usize, u64), String> {
+    let mut f = ConceptFormer::new(cfg).map_err(|e| e.to_string())?;
+    for (z, p) in flow_with(world, seed, sonar)? {
+        f.observe(&z, Some(p)).map_err(|e| e.to_string())?;
+    }
+    Ok((f.concepts().len(), f.network().stats().created))
+}
+
+/// The sonar variants of the report: (name, sonar model).
+pub fn sonar_variants() -> Vec<(&'static str, SonarArray)> {
+    let mut no_miss = SonarArray::pioneer();
+    no_miss.miss_prob = 0.0;
+    vec![
+        ("sonar without missed echoes", no_miss),
+        (
+            "specular walls (30°)",
+            SonarArray::pioneer().with_specular(30f64.to_radians()),
+        ),
+    ]
 }
 
 /// Concepts created by a second lap of `world` (another sensor seed), continuing the first.

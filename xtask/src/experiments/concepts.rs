@@ -55,6 +55,11 @@ pub fn run(quick: bool) -> Result<Results, String> {
         let (nb, cb) = ex::count(&b, cfg, 1)?;
         variants.push((name.to_string(), na, ca, nb, cb));
     }
+    for (name, sonar) in ex::sonar_variants() {
+        let (na, ca) = ex::count_with(&a, base.clone(), 1, sonar.clone())?;
+        let (nb, cb) = ex::count_with(&b, base.clone(), 1, sonar)?;
+        variants.push((name.to_string(), na, ca, nb, cb));
+    }
     Ok(Results {
         runs,
         second_lap_created,
@@ -308,9 +313,11 @@ pub fn report(r: &Results, figure: &str) -> String {
          of concepts where the paper reports 4 and 7: the sonar readings drift continuously \
          along a corridor, and with σ_ini = δ·range (5 cm for a sonar) the posterior-mean \
          reconstruction misses by more than ε_max·range (0.5 m) whenever the robot has moved \
-         on. Why the paper's runs stayed at 4 and 7 is not yet measured here. Not yet here \
-         either (the concept issue is open): the specular-sonar variant, the normalised mutual \
-         information between the methods and against a reference labelling of the places.\n\n\
+         on, and each missed echo (a 5 m spike, 1 % of readings) is novel by ten times \
+         ε_max·range (the variant without missed echoes above measures how much of the count \
+         that is). Why the paper's runs stayed at 4 and 7 is not yet established. Not yet here \
+         either (the concept issue is open): the normalised mutual information between the \
+         methods and against a reference labelling of the places.\n\n\
          ![concepts]({figure})\n"
     ));
     s
