@@ -97,6 +97,22 @@ fn load_model(path: &str) -> Result<Igmn> {
     })
 }
 
+/// The regions of `specs`, with the domains `lo`/`hi` of their columns and the column names as
+/// labels.
+fn regions_of(specs: &[RegionSpec], lo: &[f64], hi: &[f64], header: &[String]) -> Vec<Region> {
+    specs
+        .iter()
+        .map(|s| {
+            Region::new(
+                s.name.clone(),
+                s.columns.iter().map(|&c| lo[c]).collect(),
+                s.columns.iter().map(|&c| hi[c]).collect(),
+            )
+            .with_labels(s.columns.iter().map(|&c| header[c].clone()).collect())
+        })
+        .collect()
+}
+
 /// The indices of the `--ignore` columns (names or indices of `header`).
 pub(crate) fn ignored_columns(
     ignore: &[String],
@@ -238,19 +254,8 @@ pub fn learn(args: LearnArgs) -> Result<()> {
                 }
             }
         }
-        let regions = specs
-            .iter()
-            .map(|s| {
-                Region::new(
-                    s.name.clone(),
-                    s.columns.iter().map(|&c| lo[c]).collect(),
-                    s.columns.iter().map(|&c| hi[c]).collect(),
-                )
-                .with_labels(s.columns.iter().map(|&c| header[c].clone()).collect())
-            })
-            .collect();
         let mut cfg = args.config.clone();
-        cfg.regions = regions;
+        cfg.regions = regions_of(&specs, &lo, &hi, &header);
         Igmn::new(cfg)?
     };
     let cols = model_columns(&net, &table)?;
@@ -1091,18 +1096,7 @@ pub fn concepts(
     };
     let header = table.header().to_vec();
     crate::table::require_ranges(&lo, &used, &header, "the ranges")?;
-    let regs: Vec<Region> = specs
-        .iter()
-        .map(|s| {
-            Region::new(
-                s.name.clone(),
-                s.columns.iter().map(|&c| lo[c]).collect(),
-                s.columns.iter().map(|&c| hi[c]).collect(),
-            )
-            .with_labels(s.columns.iter().map(|&c| header[c].clone()).collect())
-        })
-        .collect();
-    let cfg = igmn_concepts::ConceptConfig::new(regs)
+    let cfg = igmn_concepts::ConceptConfig::new(regions_of(&specs, &lo, &hi, &header))
         .delta(delta)
         .eps_max(eps_max);
     let mut former = igmn_concepts::ConceptFormer::new(cfg).map_err(|e| match e {
