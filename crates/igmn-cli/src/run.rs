@@ -412,10 +412,24 @@ pub fn recall(
         return Err(CliError::Usage("--predict names no region".into()));
     }
     let mut table = Table::open(data)?;
+    let names = net
+        .config()
+        .regions()
+        .iter()
+        .map(|r| r.name.as_str())
+        .collect::<Vec<_>>()
+        .join(", ");
+    let find = |name: &str| {
+        net.region_index(name).map_err(|_| {
+            CliError::Usage(format!(
+                "{model}: unknown region `{name}` (the model's regions are: {names})"
+            ))
+        })
+    };
     let mut gcols = Vec::new();
     let mut glabels = Vec::new();
     for g in &given {
-        let r = &net.config().regions()[net.region_index(g)?];
+        let r = &net.config().regions()[find(g)?];
         for l in &r.labels {
             gcols.push(table.column(l)?);
             glabels.push(l.clone());
@@ -423,7 +437,7 @@ pub fn recall(
     }
     let mut plabels = Vec::new();
     for p in &predict {
-        let r = &net.config().regions()[net.region_index(p)?];
+        let r = &net.config().regions()[find(p)?];
         plabels.extend(r.labels.iter().cloned());
     }
     // The recall is prepared once (the per-component algebra that does not depend on the row),

@@ -1034,6 +1034,18 @@ fn second_review_findings() {
         !out.status.success()
             && String::from_utf8_lossy(&out.stderr).contains("cannot be --ignore'd")
     );
+    // An unknown region lists the model's regions.
+    let out = run(&[
+        "recall",
+        "--model",
+        m,
+        "--given",
+        "q",
+        "--predict",
+        "u",
+        data,
+    ]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("the model's regions are: u, v"));
     // Recall with no given region: the prior mixture, no panic.
     let out = run(&["recall", "--model", m, "--predict", "u", data]);
     assert!(
