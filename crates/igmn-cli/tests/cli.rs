@@ -38,8 +38,20 @@ fn run(args: &[&str]) -> Output {
 }
 
 fn run_stdin(args: &[&str], input: &str) -> Output {
-    let mut child = bin()
-        .args(args)
+    run_in(None, args, Some(input))
+}
+
+/// Runs the command in `dir` (or here), feeding `input` on standard input if given.
+fn run_in(dir: Option<&Path>, args: &[&str], input: Option<&str>) -> Output {
+    let mut c = bin();
+    c.args(args);
+    if let Some(d) = dir {
+        c.current_dir(d);
+    }
+    let Some(input) = input else {
+        return c.output().unwrap();
+    };
+    let mut child = c
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -634,26 +646,7 @@ fn every_readme_command_runs() {
                 None => (variant.clone(), None),
             };
             let argv: Vec<&str> = args.split_whitespace().skip(1).collect();
-            let mut c = bin();
-            c.current_dir(&dir.0).args(&argv);
-            let out = match stdin {
-                Some(text) => {
-                    let mut child = c
-                        .stdin(Stdio::piped())
-                        .stdout(Stdio::piped())
-                        .stderr(Stdio::piped())
-                        .spawn()
-                        .unwrap();
-                    child
-                        .stdin
-                        .take()
-                        .unwrap()
-                        .write_all(text.as_bytes())
-                        .unwrap();
-                    child.wait_with_output().unwrap()
-                }
-                None => c.output().unwrap(),
-            };
+            let out = run_in(Some(&dir.0), &argv, stdin.as_deref());
             assert!(
                 out.status.success(),
                 "README command failed: {variant}\n{}",
