@@ -445,3 +445,45 @@ fn the_variance_floor_holds_in_every_direction_and_the_engines_agree() {
     assert!(Igmn::new(cfg(Engine::Fast).variance_floor(1.5)).is_err());
     assert!(Igmn::new(cfg(Engine::Fast).variance_floor(f64::NAN)).is_err());
 }
+
+/// A single target value with nothing marginalised (an RL agent's Q from state and action)
+/// takes the plan's factorisation-free path: it must agree with the direct recall, in both
+/// engines, with the target between given values so the index order is not the trivial one.
+#[test]
+fn prepared_recall_of_one_value_from_all_others_matches_recall() {
+    let s = random_stream(31, 6, 500, 4, false);
+    let (lo, hi): (Vec<f64>, Vec<f64>) = s
+        .regions
+        .iter()
+        .flat_map(|r| r.min.iter().copied().zip(r.max.iter().copied()))
+        .unzip();
+    let regions = vec![
+        Region::new("s", lo[..3].to_vec(), hi[..3].to_vec()),
+        Region::new("q", lo[3..4].to_vec(), hi[3..4].to_vec()),
+        Region::new("a", lo[4..].to_vec(), hi[4..].to_vec()),
+    ];
+    for engine in [Engine::Fast, Engine::Naive] {
+        let net = learn_all(
+            IgmnConfig::new(regions.clone())
+                .delta(0.05)
+                .engine(engine)
+                .novelty(Novelty::ChiSquare { beta: 0.1 }),
+            &s.rows,
+        );
+        assert!(net.len() > 1);
+        let plan = net.prepare_recall(&["s", "a"], &["q"]).unwrap();
+        for z in s.rows.iter().step_by(29) {
+            let given: Vec<f64> = z[..3].iter().chain(&z[4..]).copied().collect();
+            let want = net.recall(&["s", "a"], &given, &["q"]).unwrap();
+            let got = plan.recall(&net, &given).unwrap();
+            assert!(
+                close(&want.mean, &got.mean, 1e-9),
+                "{:?} vs {:?}",
+                want.mean,
+                got.mean
+            );
+            assert!(close(&want.posterior, &got.posterior, 1e-8));
+            assert!((want.cov[0] - got.cov[0]).abs() <= 1e-9 * want.cov[0].abs().max(1e-12));
+        }
+    }
+}

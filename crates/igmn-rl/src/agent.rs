@@ -96,6 +96,9 @@ pub struct AgentConfig {
     /// A floor on the exploration's standard deviation per action value, added as σ²·I to Ĉ_A
     /// (action units; 0, the default, is the paper's pure Q_max strategy).
     pub min_exploration: f64,
+    /// The novelty criterion, replacing the paper's error-driven test with ε_max when set
+    /// (`None`, the default, is the paper's).
+    pub novelty: Option<Novelty>,
     /// Seed of the exploration.
     pub seed: u64,
 }
@@ -116,6 +119,7 @@ impl AgentConfig {
             min_exploration: 0.0,
             variance_floor: 0.0,
             q_max: QMax::Global,
+            novelty: None,
             seed: 0,
         }
     }
@@ -157,6 +161,11 @@ impl AgentConfig {
     /// Sets the network's variance floor.
     pub fn variance_floor(mut self, f: f64) -> Self {
         self.variance_floor = f;
+        self
+    }
+    /// Replaces the paper's error-driven novelty test (ε_max) by `n`.
+    pub fn novelty(mut self, n: Novelty) -> Self {
+        self.novelty = Some(n);
         self
     }
     /// Sets the removal rule.
@@ -223,9 +232,9 @@ impl AgentConfig {
             region("q", &[self.q]),
         ])
         .delta(self.delta)
-        .novelty(Novelty::ErrorDriven {
+        .novelty(self.novelty.unwrap_or(Novelty::ErrorDriven {
             eps_max: self.eps_max,
-        })
+        }))
         .removal(self.removal)
         .variance_floor(self.variance_floor)
     }
@@ -251,6 +260,18 @@ pub struct IgmnAgent {
     #[serde(with = "net_bytes")]
     net: Igmn,
     rng: Rng,
+    /// Q̂ of every discrete level at the state `act` last saw, while the network is unchanged:
+    /// the SARSA or Q-learning target at that state reuses it instead of recalling again.
+    #[serde(skip)]
+    q_cache: Option<QCache>,
+}
+
+/// See [`IgmnAgent`]'s `q_cache`.
+#[derive(Debug, Clone)]
+struct QCache {
+    learned: u64,
+    state: Vec<f64>,
+    q: Vec<f64>,
 }
 
 mod net_bytes {
@@ -282,7 +303,12 @@ impl IgmnAgent {
             }
         }
         let rng = Rng::new(cfg.seed);
-        Ok(IgmnAgent { cfg, net, rng })
+        Ok(IgmnAgent {
+            cfg,
+            net,
+            rng,
+            q_cache: None,
+        })
     }
 
     /// The settings.
@@ -429,6 +455,11 @@ impl IgmnAgent {
                 exploration,
             } => {
                 let q = self.q_levels(s, &levels)?;
+                self.q_cache = Some(QCache {
+                    learned: self.net.stats().learned,
+                    state: s.to_vec(),
+                    q: q.clone(),
+                });
                 let k = match exploration {
                     Exploration::EpsilonGreedy(eps) => {
                         if self.rng.uniform() < eps {
@@ -469,6 +500,26 @@ impl IgmnAgent {
         let Next::Continue { state, action } = next else {
             return Ok(r);
         };
+        let cached = self.q_cache.as_ref().filter(|c| {
+            c.learned == self.net.stats().learned
+                && c.state.len() == state.len()
+                && c.state
+                    .iter()
+                    .zip(state)
+                    .all(|(a, b)| a.to_bits() == b.to_bits())
+        });
+        if let (Some(c), Actions::Discrete { levels, .. }) = (cached, &self.cfg.actions) {
+            let q_next = match self.cfg.target {
+                Target::Sarsa => levels
+                    .iter()
+                    .position(|l| l.as_slice() == action)
+                    .map(|k| c.q[k]),
+                Target::QLearning => Some(c.q.iter().copied().fold(f64::NEG_INFINITY, f64::max)),
+            };
+            if let Some(q_next) = q_next {
+                return Ok(r + self.cfg.gamma * q_next);
+            }
+        }
         let q_next = match self.cfg.target {
             Target::Sarsa => self.q(state, action)?,
             Target::QLearning => match &self.cfg.actions {

@@ -48,24 +48,20 @@ impl Environment for SoccerTask {
         self.game.reset(seed)
     }
     fn step(&mut self, action: &[f64]) -> Result<Step, RlError> {
+        // The sonars are read once per decision, after its last control step.
         let mut reward = 0.0;
-        let mut last = None;
         for _ in 0..self.decision_steps {
-            let s = self
+            reward += self
                 .game
-                .step(action)
+                .advance(action)
                 .map_err(|e| RlError::Environment(e.to_string()))?;
-            reward += s.reward;
-            let done = s.done;
-            last = Some(s);
-            if done {
+            if self.game.outcome != Outcome::Playing {
                 break;
             }
         }
-        let s = last.ok_or_else(|| RlError::Environment("no control step".into()))?;
         let outcome = self.game.outcome;
         Ok(Step {
-            observation: s.observation,
+            observation: self.game.observe(),
             reward,
             terminal: matches!(outcome, Outcome::Goal | Outcome::Out),
             truncated: outcome == Outcome::Timeout,

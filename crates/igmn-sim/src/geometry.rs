@@ -42,7 +42,9 @@ impl Vec2 {
     }
     /// Euclidean length.
     pub fn norm(self) -> f64 {
-        self.x.hypot(self.y)
+        // Not `hypot`: libm's is several times slower, and sqrt is correctly rounded
+        // everywhere (world coordinates are far from overflow).
+        (self.x * self.x + self.y * self.y).sqrt()
     }
     /// Rotated by `a` radians.
     pub fn rotate(self, a: f64) -> Vec2 {
@@ -123,8 +125,15 @@ impl Segment {
         {
             return true;
         }
-        let on = |p: Vec2, s: &Segment| s.dist(p) < 1e-12;
-        on(o.a, self) || on(o.b, self) || on(self.a, o) || on(self.b, o)
+        // A point touches a segment only if it is within 1e-12 of its line, |cross| / |d| <
+        // 1e-12: the exact distance is computed only then (it is never smaller).
+        let on = |cross: f64, d: Vec2, p: Vec2, s: &Segment| {
+            cross.abs() <= 1e-12 * d.norm() && s.dist(p) < 1e-12
+        };
+        on(o1, d1, o.a, self)
+            || on(o2, d1, o.b, self)
+            || on(o3, d2, self.a, o)
+            || on(o4, d2, self.b, o)
     }
 }
 

@@ -236,7 +236,10 @@ impl Soccer {
         self.observe()
     }
 
-    fn observe(&mut self) -> Vec<f64> {
+    /// The sonar readings now (with the task's noise, which advances). [`Environment::step`]
+    /// returns them after every control step; a caller that acts less often can
+    /// [`Soccer::advance`] several steps and read the sonars once.
+    pub fn observe(&mut self) -> Vec<f64> {
         let ball = [self.ball_circle()];
         self.sonar
             .scan(&self.world, &self.robot.pose, &ball, Some(&mut self.noise))
@@ -328,6 +331,20 @@ impl Environment for Soccer {
     }
     /// Action (left, right wheel speed). Observation: the eight sonar readings.
     fn step(&mut self, action: &[f64]) -> Result<Step> {
+        let reward = self.advance(action)?;
+        Ok(Step {
+            observation: self.observe(),
+            reward,
+            done: self.outcome != Outcome::Playing,
+        })
+    }
+}
+
+impl Soccer {
+    /// One control step of the physics and the judge without reading the sonars: returns the
+    /// step's reward ([`Soccer::step_reward`]); the episode is over when `outcome` is no longer
+    /// `Playing`.
+    pub fn advance(&mut self, action: &[f64]) -> Result<f64> {
         if self.outcome != Outcome::Playing {
             return Err(SimError::EpisodeOver);
         }
@@ -345,11 +362,7 @@ impl Environment for Soccer {
         }
         self.time += p.dt;
         self.judge();
-        Ok(Step {
-            observation: self.observe(),
-            reward: self.step_reward(),
-            done: self.outcome != Outcome::Playing,
-        })
+        Ok(self.step_reward())
     }
 }
 

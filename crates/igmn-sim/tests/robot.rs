@@ -56,7 +56,14 @@ fn odometry_is_exact_without_noise_and_drifts_reproducibly_with_it() {
         r
     };
     let exact = run(RobotParams::pioneer().without_odometry_noise(), 1);
-    assert!(exact.pose.pos().dist(exact.odom.pos()) < 1e-9);
+    // Pose and odometry integrate the same arcs through different expressions: after 600
+    // steps and 25 m of travel their rounding differs by ~1e-9 m (measured 1.3e-9).
+    assert!(
+        exact.pose.pos().dist(exact.odom.pos()) < 1e-8,
+        "{:?} vs {:?}",
+        exact.pose,
+        exact.odom
+    );
     assert!((exact.pose.theta - exact.odom.theta).abs() < 1e-9);
     let a = run(RobotParams::pioneer(), 9);
     let b = run(RobotParams::pioneer(), 9);

@@ -91,6 +91,13 @@ impl Igmn {
             if lam.iter().any(|v| !v.is_finite()) {
                 return None;
             }
+            if no == 0 && nb == 1 {
+                return scalar_target(&lam, d, &a, b[0], c.log_det).and_then(
+                    |(smat, gain, cc, ld)| {
+                        finish(c, &a, &b, &centre, smat, gain, cc, ld, log_total)
+                    },
+                );
+            }
             let nm = na + nb;
             let at = |i: usize| if i < na { a[i] } else { b[i - na] };
             // P: precision of the marginal over M = A ∪ B (A first), Λ_MM − Λ_MO Λ_OO⁻¹ Λ_OM.
@@ -153,44 +160,18 @@ impl Igmn {
                     smat[r * na + s] = p[r * nm + s] - pg;
                 }
             }
-            crate::gaussian::symmetrise(&mut smat, na);
-            let mut l = smat.clone();
-            if !linalg::cholesky_in_place(&mut l, na) {
-                return None;
-            }
-            let mu_c: Vec<f64> = a.iter().zip(&centre).map(|(&i, o)| c.mean[i] - o).collect();
-            let mut s_packed = Vec::with_capacity(na * (na + 1) / 2);
-            for r in 0..na {
-                s_packed.push(smat[r * na + r]);
-                for s in r + 1..na {
-                    s_packed.push(2.0 * smat[r * na + s]);
-                }
-            }
-            let mut h = vec![0.0; na];
-            linalg::sym_matvec(&smat, &mu_c, &mut h);
-            let c0 = linalg::dot(&mu_c, &h);
-            let m0: Vec<f64> = (0..nb)
-                .map(|r| c.mean[b[r]] + linalg::dot(&gain[r * na..(r + 1) * na], &mu_c))
-                .collect();
             // log|C_AA| = log|C_MM| + log|P_BB| (C_AA⁻¹ is the Schur complement of P_BB in P).
-            let log_det_aa = log_det_mm + log_det_bb;
-            let log_const = if c.silenced {
-                f64::NEG_INFINITY
-            } else {
-                c.sp.ln() - log_total - 0.5 * (na as f64 * LN_2PI + log_det_aa)
-            };
-            if log_const.is_nan() {
-                return None;
-            }
-            Some(PlanPart {
-                s_packed,
-                h,
-                c0,
-                m0,
+            finish(
+                c,
+                &a,
+                &b,
+                &centre,
+                smat,
                 gain,
                 cond_cov,
-                log_const,
-            })
+                log_det_mm + log_det_bb,
+                log_total,
+            )
         };
         let parts: Option<Vec<PlanPart>> = if self.parallel(k) {
             (0..k).into_par_iter().map(one).collect()
@@ -240,6 +221,86 @@ impl Igmn {
         }
         Ok(plan)
     }
+}
+
+/// S, the gain, the conditional covariance and log|C_AA| of one component.
+type Pieces = (Vec<f64>, Vec<f64>, Vec<f64>, f64);
+
+/// The plan's pieces for one target value B = {b} when nothing is marginalised (A ∪ {b} is
+/// every value): with λ = Λ_Ab and λ_bb = Λ_bb, the gain is λ/λ_bb, the conditional variance
+/// 1/λ_bb, S = Λ_AA − λλᵀ/λ_bb, and log|C_AA| = log|C| + ln λ_bb — no factorisation. Returns
+/// (S, gain, conditional covariance, log|C_AA|), or `None` if λ_bb is not positive.
+fn scalar_target(lam: &[f64], d: usize, a: &[usize], bi: usize, log_det: f64) -> Option<Pieces> {
+    let na = a.len();
+    let lbb = lam[bi * d + bi];
+    if !(lbb > 0.0 && lbb.is_finite()) {
+        return None;
+    }
+    let inv = 1.0 / lbb;
+    let brow = &lam[bi * d..(bi + 1) * d];
+    let gain: Vec<f64> = a.iter().map(|&i| brow[i] * inv).collect();
+    let mut smat = vec![0.0; na * na];
+    for (r, &ar) in a.iter().enumerate() {
+        let row = &lam[ar * d..(ar + 1) * d];
+        let lr = brow[ar];
+        for (s, (&as_, g)) in a.iter().zip(&gain).enumerate() {
+            smat[r * na + s] = row[as_] - lr * g;
+        }
+    }
+    Some((smat, gain, vec![inv], log_det + lbb.ln()))
+}
+
+/// The rest of a component's plan from S (precision of the marginal of A), the gain, the
+/// conditional covariance and log|C_AA|: checks S, then packs it around the common centre.
+#[allow(clippy::too_many_arguments)]
+fn finish(
+    c: &crate::component::Component,
+    a: &[usize],
+    b: &[usize],
+    centre: &[f64],
+    mut smat: Vec<f64>,
+    gain: Vec<f64>,
+    cond_cov: Vec<f64>,
+    log_det_aa: f64,
+    log_total: f64,
+) -> Option<PlanPart> {
+    let (na, nb) = (a.len(), b.len());
+    crate::gaussian::symmetrise(&mut smat, na);
+    let mut l = smat.clone();
+    if !linalg::cholesky_in_place(&mut l, na) {
+        return None;
+    }
+    let mu_c: Vec<f64> = a.iter().zip(centre).map(|(&i, o)| c.mean[i] - o).collect();
+    let mut s_packed = Vec::with_capacity(na * (na + 1) / 2);
+    for r in 0..na {
+        s_packed.push(smat[r * na + r]);
+        for s in r + 1..na {
+            s_packed.push(2.0 * smat[r * na + s]);
+        }
+    }
+    let mut h = vec![0.0; na];
+    linalg::sym_matvec(&smat, &mu_c, &mut h);
+    let c0 = linalg::dot(&mu_c, &h);
+    let m0: Vec<f64> = (0..nb)
+        .map(|r| c.mean[b[r]] + linalg::dot(&gain[r * na..(r + 1) * na], &mu_c))
+        .collect();
+    let log_const = if c.silenced {
+        f64::NEG_INFINITY
+    } else {
+        c.sp.ln() - log_total - 0.5 * (na as f64 * LN_2PI + log_det_aa)
+    };
+    if log_const.is_nan() {
+        return None;
+    }
+    Some(PlanPart {
+        s_packed,
+        h,
+        c0,
+        m0,
+        gain,
+        cond_cov,
+        log_const,
+    })
 }
 
 struct PlanPart {
