@@ -9,10 +9,16 @@
 //! control step; ±10 for the terminal second of a goal or an out; no reward on the timeout).
 //! A decision holds its wheel speeds for `decision_steps` control steps of 0.05 s.
 
-use igmn_sim::{Environment as _, Outcome, Soccer, SoccerParams};
+use std::time::Instant;
 
+use igmn_core::Novelty;
+use igmn_sim::{Environment as _, Outcome, ScriptedPlayer, Soccer, SoccerParams};
+
+use crate::experiments::episode_seed;
 use crate::rng::Rng;
-use crate::{Environment, Learner, RlError, Step};
+use crate::{
+    Actions, AgentConfig, Environment, Exploration, IgmnAgent, Learner, RlError, Step, Target,
+};
 
 /// The soccer task as an [`Environment`]: observation the 8 sonar readings, action the two
 /// wheel speeds; a goal or an out is terminal, the t_max timeout a truncation.
@@ -22,6 +28,9 @@ pub struct SoccerTask {
     pub game: Soccer,
     /// Control steps (of 0.05 s) per decision.
     pub decision_steps: usize,
+    /// When `Some`, every reset clears it and every decision appends (robot x, robot y, ball x,
+    /// ball y) in metres (the first row is the start).
+    pub trace: Option<Vec<[f64; 4]>>,
 }
 
 impl SoccerTask {
@@ -30,6 +39,14 @@ impl SoccerTask {
         SoccerTask {
             game: Soccer::new(SoccerParams::default()),
             decision_steps: decision_steps.max(1),
+            trace: None,
+        }
+    }
+
+    fn record(&mut self) {
+        if let Some(t) = &mut self.trace {
+            let (r, b) = (self.game.robot.pose, self.game.ball.pos);
+            t.push([r.x, r.y, b.x, b.y]);
         }
     }
 }
@@ -45,7 +62,12 @@ impl Environment for SoccerTask {
         self.game.action_bounds()
     }
     fn reset(&mut self, seed: u64) -> Vec<f64> {
-        self.game.reset(seed)
+        let obs = self.game.reset(seed);
+        if let Some(t) = &mut self.trace {
+            t.clear();
+        }
+        self.record();
+        obs
     }
     fn step(&mut self, action: &[f64]) -> Result<Step, RlError> {
         // The sonars are read once per decision, after its last control step.
@@ -59,6 +81,7 @@ impl Environment for SoccerTask {
                 break;
             }
         }
+        self.record();
         let outcome = self.game.outcome;
         Ok(Step {
             observation: self.game.observe(),
@@ -197,4 +220,182 @@ impl Learner for SonarChaser {
     ) -> Result<Option<Vec<f64>>, RlError> {
         Ok((!(step.terminal || step.truncated)).then(|| self.command(&step.observation)))
     }
+}
+
+/// The IGMN agent's settings on the soccer task. The defaults are our choices where the paper
+/// is silent or where its own settings do not run (docs/rl.md, "Robot soccer"): five discrete
+/// wheel-speed pairs chosen by ε-greedy argmax Q (eq. 4), a decision every 0.5 s, γ = 0.9 per
+/// decision, SARSA, δ = 0.2 and the χ² novelty test (β = 0.01) instead of the paper's δ = 0.01
+/// and ε_max = 0.1, which add a unit every ~3 decisions (4,381 in 10 episodes, measured).
+#[derive(Debug, Clone, PartialEq)]
+pub struct IgmnSoccer {
+    /// Control steps of 0.05 s per decision.
+    pub decision_steps: usize,
+    /// Discount per decision.
+    pub gamma: f64,
+    /// δ.
+    pub delta: f64,
+    /// The novelty criterion.
+    pub novelty: Novelty,
+    /// ε of the ε-greedy choice.
+    pub epsilon: f64,
+    /// The actions, as fractions of the wheel-speed limit (left, right).
+    pub levels: Vec<[f64; 2]>,
+    /// Domain of the Q values.
+    pub q: (f64, f64),
+    /// Domain of each sonar reading (m).
+    pub sonar: (f64, f64),
+}
+
+impl Default for IgmnSoccer {
+    fn default() -> Self {
+        IgmnSoccer {
+            decision_steps: 10,
+            gamma: 0.9,
+            delta: 0.2,
+            novelty: Novelty::ChiSquare { beta: 0.01 },
+            epsilon: 0.1,
+            levels: vec![[1.0, 1.0], [0.5, 1.0], [1.0, 0.5], [-0.5, 0.5], [0.5, -0.5]],
+            q: (-15.0, 10.0),
+            sonar: (0.1, 5.0),
+        }
+    }
+}
+
+impl IgmnSoccer {
+    /// The agent for `task`, exploring with `seed`.
+    pub fn agent(&self, task: &SoccerTask, seed: u64) -> Result<IgmnAgent, RlError> {
+        let bounds = task.action_bounds();
+        let v = bounds[0].1;
+        let levels = self
+            .levels
+            .iter()
+            .map(|l| vec![l[0] * v, l[1] * v])
+            .collect();
+        let cfg = AgentConfig::new(
+            vec![self.sonar; task.observation_dim()],
+            bounds,
+            self.q,
+            self.gamma,
+        )
+        .actions(Actions::Discrete {
+            levels,
+            exploration: Exploration::EpsilonGreedy(self.epsilon),
+        })
+        .target(Target::Sarsa)
+        .delta(self.delta)
+        .novelty(self.novelty)
+        .seed(seed);
+        IgmnAgent::new(cfg)
+    }
+}
+
+/// One learning run on the soccer task.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SoccerRun {
+    /// The measures of every episode, in order.
+    pub episodes: Vec<SoccerEpisode>,
+    /// Units added during the run.
+    pub units_added: u64,
+    /// Units alive at the end.
+    pub units_alive: usize,
+    /// The last episode's trajectory (see [`SoccerTask::trace`]).
+    pub last_trace: Vec<[f64; 4]>,
+    /// Decisions taken over the run.
+    pub decisions: u64,
+    /// Wall-clock seconds of the run.
+    pub wall_s: f64,
+}
+
+/// Runs the IGMN agent for `episodes` episodes; episode `ep` places the ball from
+/// [`episode_seed`]`(seed, ep)`, the agent explores with `seed`. `on_episode` is called after
+/// each episode (for a progress bar).
+pub fn soccer_run(
+    s: &IgmnSoccer,
+    seed: u64,
+    episodes: usize,
+    on_episode: &(dyn Fn() + Sync),
+) -> Result<SoccerRun, RlError> {
+    let t0 = Instant::now();
+    let mut task = SoccerTask::new(s.decision_steps);
+    let mut agent = s.agent(&task, seed)?;
+    let mut out = Vec::with_capacity(episodes);
+    let mut decisions = 0;
+    for ep in 0..episodes {
+        if ep + 1 == episodes {
+            task.trace = Some(Vec::new());
+        }
+        let e = soccer_episode(&mut task, &mut agent, episode_seed(seed, ep))?;
+        // Episode times are sums of 0.05 s steps: round off their error before counting.
+        decisions +=
+            (e.length_s / (task.game.params.dt * s.decision_steps as f64) - 1e-6).ceil() as u64;
+        out.push(e);
+        on_episode();
+    }
+    Ok(SoccerRun {
+        episodes: out,
+        units_added: agent.units_added(),
+        units_alive: agent.network().len(),
+        last_trace: task.trace.take().unwrap_or_default(),
+        decisions,
+        wall_s: t0.elapsed().as_secs_f64(),
+    })
+}
+
+/// Which baseline to run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Baseline {
+    /// [`RandomPolicy`].
+    Random,
+    /// [`SonarChaser`].
+    Scripted,
+}
+
+/// The baseline's measures on the episodes `episode_seed(seed, ep)` for `ep` in `episodes`
+/// (the same ball placements the learner meets there), a decision every `decision_steps`.
+pub fn baseline_run(
+    which: Baseline,
+    decision_steps: usize,
+    seed: u64,
+    episodes: std::ops::Range<usize>,
+) -> Result<Vec<SoccerEpisode>, RlError> {
+    let mut task = SoccerTask::new(decision_steps);
+    let bounds = task.action_bounds();
+    episodes
+        .map(|ep| {
+            let es = episode_seed(seed, ep);
+            match which {
+                Baseline::Random => {
+                    let mut p = RandomPolicy::new(bounds.clone(), es ^ 0x5EED);
+                    soccer_episode(&mut task, &mut p, es)
+                }
+                Baseline::Scripted => {
+                    soccer_episode(&mut task, &mut SonarChaser::new(bounds[0].1), es)
+                }
+            }
+        })
+        .collect()
+}
+
+/// The task's minimum episode time for our world, measured: for each placement
+/// `episode_seed(seed, ep)`, the time to goal of igmn-sim's [`ScriptedPlayer`] (on the true
+/// state, at the wheel-speed limit; near-minimal for that placement), and the straight-line
+/// bound (robot to ball, then ball to goal, at the limit). Returns (scripted times of the
+/// placements it scored, bounds of all placements).
+pub fn minimum_times(seed: u64, placements: usize) -> (Vec<f64>, Vec<f64>) {
+    let mut game = Soccer::new(SoccerParams::default());
+    let mut scripted = Vec::new();
+    let mut bounds = Vec::new();
+    for ep in 0..placements {
+        let es = episode_seed(seed, ep);
+        igmn_sim::Environment::reset(&mut game, es);
+        let (drb, dbg) = game.distances();
+        let r = game.params.ball_radius;
+        let v = game.params.max_wheel_speed;
+        bounds.push(((drb - r).max(0.0) + (dbg - game.params.goal_half_width).max(0.0)) / v);
+        if let Some(t) = ScriptedPlayer::time_to_goal(&mut game, es) {
+            scripted.push(t);
+        }
+    }
+    (scripted, bounds)
 }

@@ -31,3 +31,37 @@ fn the_measures_follow_the_outcome_and_the_baselines_are_deterministic() {
     assert_eq!(r, soccer_episode(&mut task, &mut random2, 0).unwrap());
     eprintln!("sonar chaser: {goals} goals in 6 episodes");
 }
+
+/// The learning run the experiment uses, short enough for CI (debug build). Its agent does not
+/// beat the random policy within a CI budget — in the full experiment it barely does after
+/// 1000 episodes (docs/rl.md, "Robot soccer") — so this checks weaker, honest signals: a run is
+/// bit-identical for a seed, the tamed novelty test adds far fewer units than decisions (the
+/// paper's settings add one every ~3), and every episode's measures are consistent.
+#[test]
+fn a_short_soccer_run_is_deterministic_and_adds_few_units() {
+    use igmn_rl::soccer::{IgmnSoccer, soccer_run};
+    let s = IgmnSoccer::default();
+    let a = soccer_run(&s, 3, 8, &|| {}).unwrap();
+    let b = soccer_run(&s, 3, 8, &|| {}).unwrap();
+    assert_eq!(a.episodes, b.episodes);
+    assert_eq!(a.units_added, b.units_added);
+    assert_eq!(a.last_trace, b.last_trace);
+    assert!(a.decisions > 0);
+    assert!(
+        a.units_added * 20 < a.decisions,
+        "{} units in {} decisions",
+        a.units_added,
+        a.decisions
+    );
+    for e in &a.episodes {
+        assert!(e.length_s > 0.0 && e.length_s <= 300.0 + 1e-9);
+        assert_eq!(e.goal, e.final_distance_m == 0.0);
+    }
+    // The trace starts at the robot's start pose and has a row per decision.
+    assert_eq!(a.last_trace[0][..2], [-6.0, 0.0]);
+    let last = a.episodes.last().unwrap();
+    assert_eq!(
+        a.last_trace.len(),
+        1 + (last.length_s / 0.5 - 1e-6).ceil() as usize
+    );
+}

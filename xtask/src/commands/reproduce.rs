@@ -70,6 +70,19 @@ fn mapping(dir: &Path, quick: bool) -> Result<String, String> {
     Ok(experiments::mapping::report(&r, sim, intel))
 }
 
+fn soccer(dir: &Path, quick: bool) -> Result<String, String> {
+    let r = experiments::soccer::run(quick)?;
+    let (f7, f8) = ("soccer-fig7.png", "soccer-fig8.png");
+    experiments::soccer::figure7(&r, &dir.join(f7))?;
+    experiments::soccer::figure8(&r, &dir.join(f8))?;
+    let sub = dir.join("soccer");
+    std::fs::create_dir_all(&sub).map_err(|e| e.to_string())?;
+    let json = serde_json::to_string_pretty(&experiments::soccer::results_json(&r))
+        .map_err(|e| e.to_string())?;
+    std::fs::write(sub.join("results.json"), json).map_err(|e| e.to_string())?;
+    Ok(experiments::soccer::report(&r, f7, f8))
+}
+
 const EXPERIMENTS: &[Experiment] = &[
     Experiment {
         name: "core-sine",
@@ -90,6 +103,11 @@ const EXPERIMENTS: &[Experiment] = &[
         name: "pendulum",
         about: "pendulum swing-up: IGMN agent vs Doya's actor-critic, t_up per episode (paper Fig. 6)",
         run: pendulum,
+    },
+    Experiment {
+        name: "soccer",
+        about: "robot soccer: lead the ball into the goal from 8 sonars, 30 seeds x 1000 episodes (paper Figs. 7-8)",
+        run: soccer,
     },
     Experiment {
         name: "sim-worlds",

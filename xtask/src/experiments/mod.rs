@@ -6,4 +6,6 @@ pub mod core_sine;
 pub mod mapping;
 pub mod pendulum;
 pub mod plot;
+pub mod progress;
 pub mod sim_worlds;
+pub mod soccer;

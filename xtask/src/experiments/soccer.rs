@@ -1,0 +1,672 @@
+//! soccer: the paper's robot-soccer task (its Figures 7 and 8) — the IGMN agent leading a ball
+//! into the goal from eight sonars, 30 seeds × 1000 episodes, beside a random and a scripted
+//! sonar-only baseline.
+
+use std::path::Path;
+use std::time::Instant;
+
+use igmn_rl::soccer::{
+    Baseline, IgmnSoccer, SoccerEpisode, SoccerRun, baseline_run, minimum_times, soccer_run,
+};
+use igmn_sim::World;
+use plotters::prelude::*;
+use rayon::prelude::*;
+
+use super::plot::{draw_legend, equal_aspect, init_fonts};
+use super::progress;
+
+/// Sizes of the runs.
+#[derive(Debug, Clone, Copy)]
+pub struct Settings {
+    /// Learning runs (seeds 0..seeds).
+    pub seeds: u64,
+    /// Episodes per run.
+    pub episodes: usize,
+    /// Episodes of each baseline per seed (the last ones of the learner's placements).
+    pub baseline_episodes: usize,
+    /// Ball placements over which the minimum episode time is measured.
+    pub placements: usize,
+}
+
+impl Settings {
+    /// Full (the paper's 30 seeds × 1000 episodes; baselines on each seed's last 100
+    /// placements) or quick (4 seeds × 25 episodes; baselines on 25).
+    pub fn new(quick: bool) -> Self {
+        if quick {
+            Settings {
+                seeds: 4,
+                episodes: 25,
+                baseline_episodes: 25,
+                placements: 50,
+            }
+        } else {
+            Settings {
+                seeds: 30,
+                episodes: 1000,
+                baseline_episodes: 100,
+                placements: 300,
+            }
+        }
+    }
+}
+
+/// Everything the report shows.
+pub struct Results {
+    /// Sizes.
+    pub settings: Settings,
+    /// The agent's settings.
+    pub agent: IgmnSoccer,
+    /// The learning runs, in seed order.
+    pub runs: Vec<SoccerRun>,
+    /// The random policy's episodes (all seeds).
+    pub random: Vec<SoccerEpisode>,
+    /// The sonar chaser's episodes (all seeds).
+    pub scripted: Vec<SoccerEpisode>,
+    /// The scripted true-state player's times to goal (the placements it scored).
+    pub min_scripted: Vec<f64>,
+    /// Straight-line lower bounds of the episode time, per placement.
+    pub min_bound: Vec<f64>,
+    /// Placements the true-state player was tried on.
+    pub placements: usize,
+    /// Wall-clock seconds of the learning runs (all seeds, in parallel).
+    pub wall_s_total: f64,
+}
+
+fn mean(v: impl IntoIterator<Item = f64>) -> f64 {
+    let (s, n) = v
+        .into_iter()
+        .fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
+    if n == 0 { f64::NAN } else { s / n as f64 }
+}
+
+impl Results {
+    /// Mean over the runs of a per-episode measure, per episode.
+    pub fn curve(&self, f: impl Fn(&SoccerEpisode) -> f64) -> Vec<f64> {
+        (0..self.settings.episodes)
+            .map(|e| mean(self.runs.iter().map(|r| f(&r.episodes[e]))))
+            .collect()
+    }
+    /// Standard deviation over the runs of a per-episode measure, per episode.
+    pub fn spread(&self, f: impl Fn(&SoccerEpisode) -> f64) -> Vec<f64> {
+        let m = self.curve(&f);
+        (0..self.settings.episodes)
+            .map(|e| {
+                let n = self.runs.len();
+                if n < 2 {
+                    return 0.0;
+                }
+                let v = self
+                    .runs
+                    .iter()
+                    .map(|r| (f(&r.episodes[e]) - m[e]).powi(2))
+                    .sum::<f64>()
+                    / (n - 1) as f64;
+                v.sqrt()
+            })
+            .collect()
+    }
+    /// Episodes counted as "the last 100" (fewer in a quick run).
+    pub fn last_k(&self) -> usize {
+        self.settings.episodes.min(100)
+    }
+    /// Mean of a measure over every run's last 100 episodes.
+    pub fn last100(&self, f: impl Fn(&SoccerEpisode) -> f64) -> f64 {
+        let k = self.last_k();
+        let n = self.settings.episodes;
+        mean(
+            self.runs
+                .iter()
+                .flat_map(|r| r.episodes[n - k..].iter().map(&f)),
+        )
+    }
+    /// The first episode (1-based) where the mean distance falls below half its first-50 mean.
+    pub fn distance_landmark(&self) -> Option<usize> {
+        let c = self.curve(|e| e.final_distance_m);
+        let first = mean(c.iter().take(50).copied());
+        c.iter().position(|&d| d < 0.5 * first).map(|i| i + 1)
+    }
+    /// The first episode (1-based) where the mean time to goal falls below 200 s.
+    pub fn time_landmark(&self) -> Option<usize> {
+        self.curve(|e| e.time_to_goal_s)
+            .iter()
+            .position(|&t| t < 200.0)
+            .map(|i| i + 1)
+    }
+    /// The measured minimum episode time: the mean over placements of the true-state scripted
+    /// player's time to goal.
+    pub fn minimum_time(&self) -> f64 {
+        mean(self.min_scripted.iter().copied())
+    }
+    /// Mean units added per run.
+    pub fn units_mean(&self) -> f64 {
+        mean(self.runs.iter().map(|r| r.units_added as f64))
+    }
+    /// Mean wall seconds per run.
+    pub fn wall_per_run(&self) -> f64 {
+        mean(self.runs.iter().map(|r| r.wall_s))
+    }
+    /// Mean wall microseconds per decision (one recall of Q̂ for every action, one learning
+    /// step and the decision's 10 control steps of simulation).
+    pub fn us_per_decision(&self) -> f64 {
+        let d: u64 = self.runs.iter().map(|r| r.decisions).sum();
+        self.runs.iter().map(|r| r.wall_s).sum::<f64>() * 1e6 / d.max(1) as f64
+    }
+}
+
+fn baseline(which: Baseline, s: &Settings, steps: usize) -> Result<Vec<SoccerEpisode>, String> {
+    let from = s.episodes.saturating_sub(s.baseline_episodes);
+    let per_seed: Vec<Vec<SoccerEpisode>> = (0..s.seeds)
+        .into_par_iter()
+        .map(|seed| baseline_run(which, steps, seed, from..s.episodes).map_err(|e| e.to_string()))
+        .collect::<Result<_, _>>()?;
+    Ok(per_seed.into_iter().flatten().collect())
+}
+
+/// Runs everything; seeds run in parallel and each is independent, so the numbers do not
+/// depend on the thread count.
+pub fn run(quick: bool) -> Result<Results, String> {
+    let s = Settings::new(quick);
+    let agent = IgmnSoccer::default();
+    let bar = progress::bar(s.seeds * s.episodes as u64, "soccer", "episodes");
+    let t0 = Instant::now();
+    let runs: Vec<SoccerRun> = (0..s.seeds)
+        .into_par_iter()
+        .map(|seed| soccer_run(&agent, seed, s.episodes, &|| bar.inc(1)).map_err(|e| e.to_string()))
+        .collect::<Result<_, _>>()?;
+    let wall_s_total = t0.elapsed().as_secs_f64();
+    bar.finish_and_clear();
+    let random = baseline(Baseline::Random, &s, agent.decision_steps)?;
+    let scripted = baseline(Baseline::Scripted, &s, agent.decision_steps)?;
+    let (min_scripted, min_bound) = minimum_times(7_777, s.placements);
+    Ok(Results {
+        settings: s,
+        agent,
+        runs,
+        random,
+        scripted,
+        min_scripted,
+        min_bound,
+        placements: s.placements,
+        wall_s_total,
+    })
+}
+
+fn summary(e: &[SoccerEpisode]) -> serde_json::Value {
+    serde_json::json!({
+        "final_distance_m": mean(e.iter().map(|x| x.final_distance_m)),
+        "time_to_goal_s": mean(e.iter().map(|x| x.time_to_goal_s)),
+        "goal_fraction": mean(e.iter().map(|x| x.goal as u8 as f64)),
+        "episodes": e.len(),
+    })
+}
+
+/// `soccer/results.json` (the keys of the soccer issue, and a few more).
+pub fn results_json(r: &Results) -> serde_json::Value {
+    serde_json::json!({
+        "seeds": r.settings.seeds,
+        "episodes": r.settings.episodes,
+        "final_distance_m": r.curve(|e| e.final_distance_m),
+        "time_to_goal_s": r.curve(|e| e.time_to_goal_s),
+        "goal_fraction": r.curve(|e| e.goal as u8 as f64),
+        "last100": {
+            "episodes": r.last_k(),
+            "final_distance_m": r.last100(|e| e.final_distance_m),
+            "time_to_goal_s": r.last100(|e| e.time_to_goal_s),
+            "goal_fraction": r.last100(|e| e.goal as u8 as f64),
+        },
+        "landmarks": {
+            "distance_below_half_of_first50_episode": r.distance_landmark(),
+            "time_below_200s_episode": r.time_landmark(),
+        },
+        "minimum_episode_time_s": r.minimum_time(),
+        "minimum_episode_time_bound_s": mean(r.min_bound.iter().copied()),
+        "minimum_episode_time_scored_placements": r.min_scripted.len(),
+        "minimum_episode_time_placements": r.placements,
+        "units_mean": r.units_mean(),
+        "units_alive_mean": mean(r.runs.iter().map(|x| x.units_alive as f64)),
+        "wall_s_per_run": r.wall_per_run(),
+        "wall_s_total": r.wall_s_total,
+        "us_per_decision": r.us_per_decision(),
+        "baselines": {
+            "random": summary(&r.random),
+            "scripted": summary(&r.scripted),
+        },
+        "agent": {
+            "decision_s": r.agent.decision_steps as f64 * 0.05,
+            "gamma": r.agent.gamma,
+            "delta": r.agent.delta,
+            "novelty": format!("{:?}", r.agent.novelty),
+            "epsilon": r.agent.epsilon,
+            "levels": r.agent.levels,
+            "q_domain": [r.agent.q.0, r.agent.q.1],
+        },
+    })
+}
+
+const BLUE: RGBColor = RGBColor(0, 114, 178);
+const ORANGE: RGBColor = RGBColor(213, 94, 0);
+const GREEN: RGBColor = RGBColor(0, 158, 115);
+const PURPLE: RGBColor = RGBColor(204, 121, 167);
+const GREY: RGBColor = RGBColor(110, 110, 110);
+
+fn smooth(v: &[f64], w: usize) -> Vec<f64> {
+    (0..v.len())
+        .map(|i| {
+            let lo = i.saturating_sub(w - 1);
+            mean(v[lo..=i].iter().copied())
+        })
+        .collect()
+}
+
+/// Figure 7: (a) ball–goal distance at the end of each episode, (b) time to goal; mean over
+/// the runs per episode (thin), its moving average (thick) and ± one standard deviation over
+/// the runs (band), with the baselines' and the paper's late values as horizontal lines.
+pub fn figure7(r: &Results, path: &Path) -> Result<(), String> {
+    init_fonts()?;
+    let root = BitMapBackend::new(path, (1800, 620)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    let panels = root.split_evenly((1, 2));
+    let n = r.settings.episodes;
+    let w = (n / 20).clamp(1, 25);
+    type Measure = fn(&SoccerEpisode) -> f64;
+    let specs: [(&str, &str, Measure, f64, f64, &str); 2] = [
+        (
+            "(a) ball–goal distance at the end of the episode",
+            "distance (m), 0 on a goal",
+            |e| e.final_distance_m,
+            0.6,
+            23.0,
+            "paper: ≈ 0.6 m after episode 750",
+        ),
+        (
+            "(b) time until the ball hits the goal",
+            "time (s), t_max = 300 s on failure",
+            |e| e.time_to_goal_s,
+            65.0,
+            450.0,
+            "paper: ≈ 65 s after episode 600",
+        ),
+    ];
+    for (area, (title, ydesc, f, paper, top, paper_label)) in panels.iter().zip(specs) {
+        let (m, sd) = (r.curve(f), r.spread(f));
+        let mut chart = ChartBuilder::on(area)
+            .caption(
+                format!("{title} — mean of {} runs", r.runs.len()),
+                ("sans-serif", 17),
+            )
+            .margin(14)
+            .x_label_area_size(42)
+            .y_label_area_size(56)
+            .build_cartesian_2d(1f64..n.max(2) as f64, 0f64..top)
+            .map_err(|e| e.to_string())?;
+        chart
+            .configure_mesh()
+            .light_line_style(WHITE)
+            .x_label_formatter(&|x| format!("{x:.0}"))
+            .x_desc("episode")
+            .y_desc(ydesc)
+            .label_style(("sans-serif", 13))
+            .draw()
+            .map_err(|e| e.to_string())?;
+        let mut band: Vec<(f64, f64)> = m
+            .iter()
+            .zip(&sd)
+            .enumerate()
+            .map(|(e, (v, s))| ((e + 1) as f64, (v + s).min(top)))
+            .collect();
+        band.extend(
+            m.iter()
+                .zip(&sd)
+                .enumerate()
+                .rev()
+                .map(|(e, (v, s))| ((e + 1) as f64, (v - s).max(0.0))),
+        );
+        chart
+            .draw_series(std::iter::once(Polygon::new(band, BLUE.mix(0.15).filled())))
+            .map_err(|e| e.to_string())?
+            .label("IGMN: ± 1 s.d. over runs")
+            .legend(|(x, y)| {
+                Rectangle::new([(x, y - 5), (x + 18, y + 5)], BLUE.mix(0.15).filled())
+            });
+        if w > 1 {
+            chart
+                .draw_series(LineSeries::new(
+                    m.iter().enumerate().map(|(e, v)| ((e + 1) as f64, *v)),
+                    BLUE.mix(0.45).stroke_width(1),
+                ))
+                .map_err(|e| e.to_string())?
+                .label("IGMN: mean per episode")
+                .legend(|(x, y)| {
+                    PathElement::new([(x, y), (x + 18, y)], BLUE.mix(0.45).stroke_width(1))
+                });
+        }
+        let thick = if w > 1 {
+            format!("IGMN: moving average of {w} episodes")
+        } else {
+            "IGMN: mean per episode".to_string()
+        };
+        chart
+            .draw_series(LineSeries::new(
+                smooth(&m, w)
+                    .into_iter()
+                    .enumerate()
+                    .map(|(e, v)| ((e + 1) as f64, v)),
+                BLUE.stroke_width(3),
+            ))
+            .map_err(|e| e.to_string())?
+            .label(thick)
+            .legend(|(x, y)| PathElement::new([(x, y), (x + 18, y)], BLUE.stroke_width(3)));
+        let hline = |v: f64| vec![(1.0, v), (n.max(2) as f64, v)];
+        for (eps, name, col) in [
+            (&r.random, "random policy", ORANGE),
+            (&r.scripted, "scripted sonar chaser", GREEN),
+        ] {
+            let v = mean(eps.iter().map(f));
+            chart
+                .draw_series(DashedLineSeries::new(hline(v), 10, 6, col.stroke_width(2)))
+                .map_err(|e| e.to_string())?
+                .label(format!("{name} (mean of {} episodes): {v:.1}", eps.len()))
+                .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], col.stroke_width(2)));
+        }
+        chart
+            .draw_series(DashedLineSeries::new(
+                hline(paper),
+                4,
+                4,
+                PURPLE.stroke_width(2),
+            ))
+            .map_err(|e| e.to_string())?
+            .label(paper_label)
+            .legend(|(x, y)| PathElement::new([(x, y), (x + 18, y)], PURPLE.stroke_width(2)));
+        if title.starts_with("(b)") {
+            let t = r.minimum_time();
+            chart
+                .draw_series(DashedLineSeries::new(hline(t), 2, 4, GREY.stroke_width(2)))
+                .map_err(|e| e.to_string())?
+                .label(format!(
+                    "minimum episode time here (scripted, true state): {t:.0} s"
+                ))
+                .legend(|(x, y)| PathElement::new([(x, y), (x + 18, y)], GREY.stroke_width(2)));
+        }
+        // The y range leaves a free band above the data for the legend.
+        draw_legend(&mut chart, SeriesLabelPosition::UpperLeft, 13, 0.9)?;
+    }
+    root.present().map_err(|e| e.to_string())
+}
+
+/// The run whose last episode Figure 8 shows: the fastest goal among the runs' last
+/// episodes, else the last episode that left the ball nearest the goal. Returns (seed, episode).
+pub fn shown_run(r: &Results) -> Option<(usize, SoccerEpisode)> {
+    r.runs
+        .iter()
+        .enumerate()
+        .filter_map(|(i, run)| run.episodes.last().map(|e| (i, *e)))
+        .min_by(|a, b| {
+            (a.1.time_to_goal_s, a.1.final_distance_m)
+                .partial_cmp(&(b.1.time_to_goal_s, b.1.final_distance_m))
+                .unwrap_or(std::cmp::Ordering::Equal)
+        })
+}
+
+/// Figure 8: one trajectory of robot and ball on the field (equal x/y scale, metres).
+pub fn figure8(r: &Results, path: &Path) -> Result<(), String> {
+    init_fonts()?;
+    let px = (1200u32, 900u32);
+    let root = BitMapBackend::new(path, px).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    let Some((seed, ep)) = shown_run(r) else {
+        return Err("no run to draw".into());
+    };
+    let trace = &r.runs[seed].last_trace;
+    let world = World::soccer_field();
+    let (xr, yr) = equal_aspect(px, (-10.0, 10.0, -7.0, 7.0), 0.3, 2.2);
+    let outcome = if ep.goal {
+        format!("goal after {:.1} s", ep.time_to_goal_s)
+    } else {
+        format!(
+            "no goal: {:.0} s, ball {:.2} m from the goal at the end",
+            ep.length_s, ep.final_distance_m
+        )
+    };
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            format!(
+                "robot and ball in episode {} of run {seed} — {outcome}",
+                r.settings.episodes
+            ),
+            ("sans-serif", 18),
+        )
+        .margin(14)
+        .x_label_area_size(42)
+        .y_label_area_size(50)
+        .build_cartesian_2d(xr, yr)
+        .map_err(|e| e.to_string())?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc("x (m)")
+        .y_desc("y (m)")
+        .label_style(("sans-serif", 13))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    // Field lines (the 18 × 12 m field; the walls stand 1 m outside it).
+    chart
+        .draw_series(std::iter::once(PathElement::new(
+            vec![
+                (-9.0, -6.0),
+                (9.0, -6.0),
+                (9.0, 6.0),
+                (-9.0, 6.0),
+                (-9.0, -6.0),
+            ],
+            GREEN.mix(0.6).stroke_width(1),
+        )))
+        .map_err(|e| e.to_string())?
+        .label("field (18 × 12 m)")
+        .legend(|(x, y)| PathElement::new([(x, y), (x + 18, y)], GREEN.mix(0.6).stroke_width(1)));
+    chart
+        .draw_series(
+            world.walls.iter().map(|s| {
+                PathElement::new(vec![(s.a.x, s.a.y), (s.b.x, s.b.y)], BLACK.stroke_width(2))
+            }),
+        )
+        .map_err(|e| e.to_string())?
+        .label("walls, goals")
+        .legend(|(x, y)| PathElement::new([(x, y), (x + 18, y)], BLACK.stroke_width(2)));
+    chart
+        .draw_series(
+            world
+                .circles
+                .iter()
+                .map(|c| Circle::new((c.c.x, c.c.y), 3, BLACK.filled())),
+        )
+        .map_err(|e| e.to_string())?;
+    chart
+        .draw_series(LineSeries::new(
+            trace.iter().map(|p| (p[0], p[1])),
+            BLUE.stroke_width(2),
+        ))
+        .map_err(|e| e.to_string())?
+        .label("robot centre")
+        .legend(|(x, y)| PathElement::new([(x, y), (x + 18, y)], BLUE.stroke_width(2)));
+    chart
+        .draw_series(LineSeries::new(
+            trace.iter().map(|p| (p[2], p[3])),
+            ORANGE.stroke_width(2),
+        ))
+        .map_err(|e| e.to_string())?
+        .label("ball centre")
+        .legend(|(x, y)| PathElement::new([(x, y), (x + 18, y)], ORANGE.stroke_width(2)));
+    if let (Some(first), Some(last)) = (trace.first(), trace.last()) {
+        chart
+            .draw_series([
+                Circle::new((first[0], first[1]), 6, BLUE.filled()),
+                Circle::new((first[2], first[3]), 6, ORANGE.filled()),
+            ])
+            .map_err(|e| e.to_string())?
+            .label("start")
+            .legend(|(x, y)| Circle::new((x + 9, y), 5, GREY.filled()));
+        chart
+            .draw_series([
+                Cross::new((last[0], last[1]), 7, BLUE.stroke_width(2)),
+                Cross::new((last[2], last[3]), 7, ORANGE.stroke_width(2)),
+            ])
+            .map_err(|e| e.to_string())?
+            .label("end")
+            .legend(|(x, y)| Cross::new((x + 9, y), 5, GREY.stroke_width(2)));
+    }
+    draw_legend(&mut chart, SeriesLabelPosition::UpperMiddle, 13, 1.0)?;
+    root.present().map_err(|e| e.to_string())
+}
+
+/// Report section.
+pub fn report(r: &Results, fig7: &str, fig8: &str) -> String {
+    let s = r.settings;
+    let a = &r.agent;
+    let k = r.last_k();
+    let fmt_ep = |e: Option<usize>| e.map_or("never".to_string(), |v| format!("episode {v}"));
+    let mut out = format!(
+        "The soccer task on igmn-sim's field (18 × 12 m, walls 1 m outside, goal 2 m wide at \
+         x = +9 m), Δt = 0.05 s, t_max = 300 s. The robot starts at (−6, 0) facing the goal; the \
+         ball is placed at rest 1–4 m ahead within ±40°, re-drawn until the sonars see it; wheel \
+         speeds within ±0.3 m/s (so that a scripted player on the true state needs about the \
+         paper's 60 s). Reward: eq. 7 read as a rate a·(−d_rb) + b·(−d_bg) (a = 1/(4L), \
+         b = 2/L, d_bg from the ball's centre to the centre of the goal mouth) paid r·Δt per \
+         control step, ±10 on the terminal step of a goal or an out (\"for a second\"), nothing \
+         extra on the timeout. Regions: the paper's sonars (8) and wheel speeds (2), plus the \
+         Q value the RL method needs. {} seeds × {} episodes.\n\n\
+         **The agent is not the paper's.** With the paper's δ = 0.01, ε_max = 0.1 the network \
+         adds a unit every ~3 decisions (4,381 in 10 episodes, ~8 ms per decision: the 30 × 1000 \
+         run would take days). We use δ = {}, the χ² novelty test ({:?}), {} discrete \
+         wheel-speed pairs ({:?} × 0.3 m/s) chosen by ε-greedy argmax Q (ε = {}), SARSA, a \
+         decision every {:.2} s with γ = {} per decision, Q domain {:?}.\n\n\
+         | number | paper | ours | note |\n|---|---:|---:|---|\n",
+        s.seeds,
+        s.episodes,
+        a.delta,
+        a.novelty,
+        a.levels.len(),
+        a.levels,
+        a.epsilon,
+        a.decision_steps as f64 * 0.05,
+        a.gamma,
+        a.q
+    );
+    let rows = [
+        (
+            format!("ball–goal distance, last {k} episodes"),
+            "≈ 0.6 m (after episode 750)".to_string(),
+            format!("{:.2} m", r.last100(|e| e.final_distance_m)),
+            String::new(),
+        ),
+        (
+            format!("time to goal, last {k} episodes"),
+            "≈ 65 s (after episode 600)".to_string(),
+            format!("{:.1} s", r.last100(|e| e.time_to_goal_s)),
+            "t_max on failure".to_string(),
+        ),
+        (
+            format!("goals, last {k} episodes"),
+            "\"great part of the episodes\"".to_string(),
+            format!("{:.1} %", 100.0 * r.last100(|e| e.goal as u8 as f64)),
+            String::new(),
+        ),
+        (
+            "distance strongly reduced from".to_string(),
+            "episode 100".to_string(),
+            fmt_ep(r.distance_landmark()),
+            "first episode whose mean is below half the first-50 mean".to_string(),
+        ),
+        (
+            "time falls from t_max".to_string(),
+            "episode 80, strongly until 200".to_string(),
+            fmt_ep(r.time_landmark()),
+            "first episode whose mean is below 200 s".to_string(),
+        ),
+        (
+            "minimum episode time".to_string(),
+            "60 s".to_string(),
+            format!(
+                "{:.1} s (bound {:.1} s)",
+                r.minimum_time(),
+                mean(r.min_bound.iter().copied())
+            ),
+            format!(
+                "scripted player on the true state, mean over the {} of {} placements it scored; \
+                 straight-line bound at 0.3 m/s",
+                r.min_scripted.len(),
+                r.placements
+            ),
+        ),
+        (
+            "units added (mean per run)".to_string(),
+            "138.32".to_string(),
+            format!(
+                "{:.1} (alive at the end: {:.1})",
+                r.units_mean(),
+                mean(r.runs.iter().map(|x| x.units_alive as f64))
+            ),
+            "different δ and novelty test".to_string(),
+        ),
+        (
+            "wall time per 1000-episode run".to_string(),
+            "≈ 9,000 s".to_string(),
+            format!(
+                "{:.0} s per {}-episode run; {:.0} s for all {} runs on 2 cores",
+                r.wall_per_run(),
+                s.episodes,
+                r.wall_s_total,
+                s.seeds
+            ),
+            format!(
+                "{:.0} µs per decision (Q̂ of every action, one learning step, 10 control steps)",
+                r.us_per_decision()
+            ),
+        ),
+    ];
+    for (n, p, o, note) in rows {
+        out.push_str(&format!("| {n} | {p} | {o} | {note} |\n"));
+    }
+    out.push_str(&format!(
+        "\nBaselines on the same placements (the last {} of each seed's episodes):\n\n\
+         | policy | ball–goal distance | time to goal | goals |\n|---|---:|---:|---:|\n",
+        s.baseline_episodes
+    ));
+    for (name, e) in [
+        (format!("IGMN agent (last {k})"), None),
+        ("random wheel speeds".to_string(), Some(&r.random)),
+        ("scripted sonar chaser".to_string(), Some(&r.scripted)),
+    ] {
+        let (d, t, g) = match e {
+            None => (
+                r.last100(|e| e.final_distance_m),
+                r.last100(|e| e.time_to_goal_s),
+                r.last100(|e| e.goal as u8 as f64),
+            ),
+            Some(v) => (
+                mean(v.iter().map(|x| x.final_distance_m)),
+                mean(v.iter().map(|x| x.time_to_goal_s)),
+                mean(v.iter().map(|x| x.goal as u8 as f64)),
+            ),
+        };
+        out.push_str(&format!(
+            "| {name} | {d:.2} m | {t:.1} s | {:.1} % |\n",
+            100.0 * g
+        ));
+    }
+    let c = r.curve(|e| e.final_distance_m);
+    let first = mean(c.iter().take(k).copied());
+    out.push_str(&format!(
+        "\n**Measured, against the paper.** The mean ball–goal distance goes from {first:.2} m \
+         over the first {k} episodes to {:.2} m over the last {k}, with {:.1} % goals at the end \
+         against the paper's stated ≈ 0.6 m. docs/rl.md (\"Robot soccer\") gives what we tried \
+         and why the shaping term of eq. 7 gives little to learn from before a first goal: in a \
+         0.5 s decision at 0.3 m/s, pushing the ball 0.15 m nearer the goal raises the reward by \
+         (2/L)·0.15·0.5 ≈ 0.008 and driving 0.15 m nearer the ball by (1/4L)·0.15·0.5 ≈ 0.001, \
+         against Q values spread over −15…10.\n\n\
+         ![soccer, Figure 7]({fig7})\n\n![soccer, Figure 8]({fig8})\n",
+        r.last100(|e| e.final_distance_m),
+        100.0 * r.last100(|e| e.goal as u8 as f64)
+    ));
+    out
+}
