@@ -1,7 +1,8 @@
 //! Project automation for igmn-rs.
 //!
-//! - `cargo xtask reproduce [NAME…] [--quick]` runs the paper's experiments (in release) and
-//!   writes their figures and a report under `out/reproduce/`.
+//! - `cargo xtask reproduce [NAME…] [--quick] [--out DIR]` runs the paper's experiments (in
+//!   release) and writes their figures, `results.json` files and `REPORT.md` under
+//!   `docs/results/` (or DIR); `cargo xtask reproduce list` names them with their durations.
 //! - `cargo xtask bench [NAME…] [--quick]` runs benchmarks and writes `docs/bench/NAME.md`.
 //!
 //! xtask itself only orchestrates: every experiment and benchmark is built and run with
@@ -28,6 +29,9 @@ enum Command {
         /// Shorter runs (fewer seeds and episodes) for a quick check.
         #[arg(long)]
         quick: bool,
+        /// Where results go (default: docs/results/ of the workspace).
+        #[arg(long, value_name = "DIR")]
+        out: Option<std::path::PathBuf>,
     },
     /// Run benchmarks and write docs/bench/NAME.md (all known ones by default).
     Bench {
@@ -42,7 +46,7 @@ enum Command {
 fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Reproduce { names, quick } => commands::reproduce::run(&names, quick),
+        Command::Reproduce { names, quick, out } => commands::reproduce::run(&names, quick, out),
         Command::Bench { names, quick } => commands::bench::run(&names, quick),
     };
     if let Err(e) = result {

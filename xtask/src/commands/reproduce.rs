@@ -1,128 +1,204 @@
-//! `cargo xtask reproduce [NAME…] [--quick]`: runs experiments (xtask is built in release by the
-//! alias) and writes their figures and `REPORT.md` to `out/reproduce/`.
+//! `cargo xtask reproduce [NAME…] [--quick] [--out DIR]`: runs experiments (xtask is built in
+//! release by the alias) and writes, per experiment, `DIR/NAME/` (figures, `results.json`,
+//! `report.md`), then `DIR/timings.json` and `DIR/REPORT.md`.
 //!
-//! Each experiment module offers settings → run → results, and separate figure and report code;
-//! this file only registers them and assembles the report.
+//! Each experiment module offers settings → run → results, and separate figure, results and
+//! report code; this file registers them, times them and assembles the report. `REPORT.md` is
+//! rebuilt from the `report.md` files present in `DIR`, so running one experiment refreshes its
+//! section and keeps the others' last results.
 
 use std::fmt::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
 
 use super::root;
 use crate::experiments;
 
-/// A registered experiment: name, description, and the function that runs it, draws its figures
-/// into the given folder and returns its report section.
+/// What an experiment hands back: its report section (Markdown, figures referenced relative
+/// to its folder) and its numbers.
+struct Output {
+    report: String,
+    results: serde_json::Value,
+}
+
+/// A registered experiment: name, description, durations measured here (2 cores; full and
+/// quick, seconds), and the function that runs it and draws its figures into its folder.
 struct Experiment {
     name: &'static str,
     about: &'static str,
-    run: fn(&Path, bool) -> Result<String, String>,
+    full_s: u32,
+    quick_s: u32,
+    run: fn(&Path, bool) -> Result<Output, String>,
 }
 
-fn core_sine(dir: &Path, _quick: bool) -> Result<String, String> {
+fn core_sine(dir: &Path, _quick: bool) -> Result<Output, String> {
     let s = experiments::core_sine::Settings::default();
     let runs = experiments::core_sine::run(&s)?;
     let file = "core-sine.png";
     experiments::core_sine::figure(&runs, &dir.join(file))?;
-    Ok(experiments::core_sine::report(&runs, file))
+    Ok(Output {
+        report: experiments::core_sine::report(&runs, file),
+        results: experiments::core_sine::results_json(&s, &runs),
+    })
 }
 
-fn sim_worlds(dir: &Path, _quick: bool) -> Result<String, String> {
+fn sim_worlds(dir: &Path, _quick: bool) -> Result<Output, String> {
     let laps = experiments::sim_worlds::run()?;
     let file = "sim-worlds.png";
     experiments::sim_worlds::figure(&laps, &dir.join(file))?;
-    Ok(experiments::sim_worlds::report(&laps, file))
+    Ok(Output {
+        report: experiments::sim_worlds::report(&laps, file),
+        results: experiments::sim_worlds::results_json(&laps),
+    })
 }
 
-fn concepts(dir: &Path, quick: bool) -> Result<String, String> {
+fn concepts(dir: &Path, quick: bool) -> Result<Output, String> {
     let r = experiments::concepts::run(quick)?;
     let file = "concepts.png";
     experiments::concepts::figure(&r, &dir.join(file))?;
-    let sub = dir.join("concepts");
-    std::fs::create_dir_all(&sub).map_err(|e| e.to_string())?;
-    let json = serde_json::to_string_pretty(&experiments::concepts::results_json(&r))
-        .map_err(|e| e.to_string())?;
-    std::fs::write(sub.join("results.json"), json).map_err(|e| e.to_string())?;
-    Ok(experiments::concepts::report(&r, file))
+    Ok(Output {
+        report: experiments::concepts::report(&r, file),
+        results: experiments::concepts::results_json(&r),
+    })
 }
 
-fn pendulum(dir: &Path, quick: bool) -> Result<String, String> {
+fn pendulum(dir: &Path, quick: bool) -> Result<Output, String> {
     let r = experiments::pendulum::run(quick)?;
     let file = "pendulum.png";
     experiments::pendulum::figure(&r, &dir.join(file))?;
-    let sub = dir.join("pendulum");
-    std::fs::create_dir_all(&sub).map_err(|e| e.to_string())?;
-    let json = serde_json::to_string_pretty(&experiments::pendulum::results_json(&r))
-        .map_err(|e| e.to_string())?;
-    std::fs::write(sub.join("results.json"), json).map_err(|e| e.to_string())?;
-    Ok(experiments::pendulum::report(&r, file))
+    Ok(Output {
+        report: experiments::pendulum::report(&r, file),
+        results: experiments::pendulum::results_json(&r),
+    })
 }
 
-fn mapping(dir: &Path, quick: bool) -> Result<String, String> {
-    let r = experiments::mapping::run(&root(), quick)?;
-    let (sim, intel) = ("mapping-sim.png", "mapping-intel.png");
-    experiments::mapping::figure_sim(&r, &dir.join(sim))?;
-    experiments::mapping::figure_intel(&r, &dir.join(intel))?;
-    let sub = dir.join("mapping");
-    std::fs::create_dir_all(&sub).map_err(|e| e.to_string())?;
-    let json = serde_json::to_string_pretty(&experiments::mapping::results_json(&r))
-        .map_err(|e| e.to_string())?;
-    std::fs::write(sub.join("results.json"), json).map_err(|e| e.to_string())?;
-    Ok(experiments::mapping::report(&r, sim, intel))
-}
-
-fn soccer(dir: &Path, quick: bool) -> Result<String, String> {
+fn soccer(dir: &Path, quick: bool) -> Result<Output, String> {
     let r = experiments::soccer::run(quick)?;
     let (f7, f8) = ("soccer-fig7.png", "soccer-fig8.png");
     experiments::soccer::figure7(&r, &dir.join(f7))?;
     experiments::soccer::figure8(&r, &dir.join(f8))?;
-    let sub = dir.join("soccer");
-    std::fs::create_dir_all(&sub).map_err(|e| e.to_string())?;
-    let json = serde_json::to_string_pretty(&experiments::soccer::results_json(&r))
-        .map_err(|e| e.to_string())?;
-    std::fs::write(sub.join("results.json"), json).map_err(|e| e.to_string())?;
-    Ok(experiments::soccer::report(&r, f7, f8))
+    Ok(Output {
+        report: experiments::soccer::report(&r, f7, f8),
+        results: experiments::soccer::results_json(&r),
+    })
 }
 
+fn mapping(dir: &Path, quick: bool) -> Result<Output, String> {
+    let r = experiments::mapping::run(&root(), quick)?;
+    let (sim, intel) = ("mapping-sim.png", "mapping-intel.png");
+    experiments::mapping::figure_sim(&r, &dir.join(sim))?;
+    experiments::mapping::figure_intel(&r, &dir.join(intel))?;
+    Ok(Output {
+        report: experiments::mapping::report(&r, sim, intel),
+        results: experiments::mapping::results_json(&r),
+    })
+}
+
+/// In the paper's order, the library's own checks first.
 const EXPERIMENTS: &[Experiment] = &[
     Experiment {
         name: "core-sine",
         about: "igmn-core: learn y = sin x in one pass of 2,000 samples, recall y from x",
+        full_s: 1,
+        quick_s: 1,
         run: core_sine,
+    },
+    Experiment {
+        name: "sim-worlds",
+        about: "igmn-sim: the four worlds, with one lap of the robot in each",
+        full_s: 1,
+        quick_s: 1,
+        run: sim_worlds,
     },
     Experiment {
         name: "concepts",
         about: "concept formation in worlds (a) and (b): IGMN, ARAVQ, k-means (paper Figs. 3-4)",
+        full_s: 60,
+        quick_s: 20,
         run: concepts,
-    },
-    Experiment {
-        name: "mapping",
-        about: "feature-based mapping: simulated laser and sonar loops, the Intel lab log (paper Figs. 11-16)",
-        run: mapping,
     },
     Experiment {
         name: "pendulum",
         about: "pendulum swing-up: IGMN agent vs Doya's actor-critic, t_up per episode (paper Fig. 6)",
+        full_s: 1260,
+        quick_s: 40,
         run: pendulum,
     },
     Experiment {
         name: "soccer",
         about: "robot soccer: lead the ball into the goal from 8 sonars, 30 seeds x 1000 episodes (paper Figs. 7-8)",
+        full_s: 1800,
+        quick_s: 10,
         run: soccer,
     },
     Experiment {
-        name: "sim-worlds",
-        about: "igmn-sim: the four worlds, with one lap of the robot in each",
-        run: sim_worlds,
+        name: "mapping",
+        about: "feature-based mapping: simulated laser and sonar loops, the Intel lab log (paper Figs. 11-16)",
+        full_s: 70,
+        quick_s: 40,
+        run: mapping,
     },
 ];
 
-/// Runs the named experiments (all when `names` is empty; `list` lists them).
-pub fn run(names: &[String], quick: bool) -> Result<(), String> {
-    if names.iter().any(|n| n == "list") {
-        println!("known experiments:");
-        for e in EXPERIMENTS {
-            println!("  {:<12} {}", e.name, e.about);
+fn duration(s: u32) -> String {
+    if s < 90 {
+        format!("~{s} s")
+    } else {
+        format!("~{} min", (s + 30) / 60)
+    }
+}
+
+/// Prints the experiments with their durations here.
+fn list() {
+    println!("experiments (durations measured on this project's 2-core machine):");
+    println!("  {:<11} {:>8} {:>8}  what", "name", "full", "--quick");
+    for e in EXPERIMENTS {
+        println!(
+            "  {:<11} {:>8} {:>8}  {}",
+            e.name,
+            duration(e.full_s),
+            duration(e.quick_s),
+            e.about
+        );
+    }
+    let (f, q): (u32, u32) = EXPERIMENTS
+        .iter()
+        .fold((0, 0), |(f, q), e| (f + e.full_s, q + e.quick_s));
+    println!(
+        "  {:<11} {:>8} {:>8}  (after the first build)",
+        "all",
+        duration(f),
+        duration(q)
+    );
+}
+
+fn write(path: &Path, text: &str) -> Result<(), String> {
+    std::fs::write(path, text).map_err(|e| format!("writing {}: {e}", path.display()))
+}
+
+/// Rewrites every link to a bare figure file, `](file.png)`, to `](name/file.png)`.
+fn relink(section: &str, name: &str) -> String {
+    let mut out = String::with_capacity(section.len());
+    let mut rest = section;
+    while let Some(i) = rest.find("](") {
+        out.push_str(&rest[..i + 2]);
+        rest = &rest[i + 2..];
+        let target = rest.split(')').next().unwrap_or("");
+        if (target.ends_with(".png") || target.ends_with(".svg")) && !target.contains('/') {
+            out.push_str(name);
+            out.push('/');
         }
+    }
+    out.push_str(rest);
+    out
+}
+
+/// Runs the named experiments (all when `names` is empty; `list` lists them) into `out`
+/// (default `docs/results/`). Every selected experiment runs even if an earlier one fails; the
+/// command then fails naming the ones that did.
+pub fn run(names: &[String], quick: bool, out: Option<PathBuf>) -> Result<(), String> {
+    if names.iter().any(|n| n == "list") {
+        list();
         return Ok(());
     }
     let selected: Vec<&Experiment> = if names.is_empty() {
@@ -133,27 +209,115 @@ pub fn run(names: &[String], quick: bool) -> Result<(), String> {
             .map(|n| {
                 EXPERIMENTS.iter().find(|e| e.name == n).ok_or_else(|| {
                     let known: Vec<_> = EXPERIMENTS.iter().map(|e| e.name).collect();
-                    format!("unknown experiment `{n}` (known: {})", known.join(", "))
+                    format!(
+                        "unknown experiment `{n}` (known: {}, list)",
+                        known.join(", ")
+                    )
                 })
             })
             .collect::<Result<_, _>>()?
     };
-    let dir = root().join("out/reproduce");
+    let dir = out.unwrap_or_else(|| root().join("docs/results"));
     std::fs::create_dir_all(&dir).map_err(|e| format!("creating {}: {e}", dir.display()))?;
-    let mut report = String::from("# igmn-rs — reproduction report\n\n");
-    let _ = writeln!(
-        report,
-        "Generated by `cargo xtask reproduce{}`; every number and figure comes from this run.\n",
-        if quick { " --quick" } else { "" }
-    );
-    for e in selected {
-        eprintln!("reproduce {}: {}", e.name, e.about);
-        let section = (e.run)(&dir, quick).map_err(|err| format!("{}: {err}", e.name))?;
-        let _ = writeln!(report, "## {}\n\n{}\n", e.name, section);
-        println!("## {}\n\n{section}", e.name);
+    let timings_path = dir.join("timings.json");
+    let mut timings: serde_json::Map<String, serde_json::Value> =
+        std::fs::read_to_string(&timings_path)
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok())
+            .unwrap_or_default();
+    let mut failed = Vec::new();
+    let mut summary = Vec::new();
+    for e in &selected {
+        eprintln!(
+            "reproduce {}{}: {} (about {} here)",
+            e.name,
+            if quick { " --quick" } else { "" },
+            e.about,
+            duration(if quick { e.quick_s } else { e.full_s })
+        );
+        let sub = dir.join(e.name);
+        std::fs::create_dir_all(&sub)
+            .map_err(|err| format!("creating {}: {err}", sub.display()))?;
+        let t0 = Instant::now();
+        let outcome = (e.run)(&sub, quick).and_then(|o| {
+            let json = serde_json::to_string_pretty(&o.results).map_err(|err| err.to_string())?;
+            write(&sub.join("results.json"), &format!("{json}\n"))?;
+            let head = format!(
+                "<!-- generated by `cargo xtask reproduce {}{}` -->\n",
+                e.name,
+                if quick { " --quick" } else { "" }
+            );
+            write(&sub.join("report.md"), &format!("{head}{}", o.report))
+        });
+        let secs = t0.elapsed().as_secs_f64();
+        match outcome {
+            Ok(()) => {
+                timings.insert(
+                    e.name.to_string(),
+                    serde_json::json!({ "wall_s": (secs * 10.0).round() / 10.0, "quick": quick }),
+                );
+                summary.push(format!("  {:<11} ok      {secs:>7.1} s", e.name));
+            }
+            Err(err) => {
+                eprintln!("reproduce {}: FAILED: {err}", e.name);
+                summary.push(format!("  {:<11} FAILED  {secs:>7.1} s  {err}", e.name));
+                failed.push(e.name);
+            }
+        }
     }
+    write(
+        &timings_path,
+        &format!(
+            "{}\n",
+            serde_json::to_string_pretty(&timings).map_err(|e| e.to_string())?
+        ),
+    )?;
+    let report = assemble(&dir)?;
     let path = dir.join("REPORT.md");
-    std::fs::write(&path, report).map_err(|e| format!("writing {}: {e}", path.display()))?;
-    eprintln!("wrote {}", path.display());
-    Ok(())
+    write(&path, &report)?;
+    eprintln!("summary:");
+    for line in &summary {
+        eprintln!("{line}");
+    }
+    eprintln!(
+        "wrote {} (figures and results.json per experiment beside it)",
+        path.display()
+    );
+    if failed.is_empty() {
+        Ok(())
+    } else {
+        Err(format!("failed experiments: {}", failed.join(", ")))
+    }
+}
+
+/// REPORT.md from the per-experiment `report.md` files found in `dir`, in registry order.
+fn assemble(dir: &Path) -> Result<String, String> {
+    let mut report = String::from(
+        "# igmn-rs — reproduction report\n\n\
+         Every number and figure below comes from a run of `cargo xtask reproduce` on this \
+         project's 2-core machine; each section names the command that produced it. The numbers \
+         are in `NAME/results.json`, the wall times in `timings.json`. Where we differ from the \
+         paper, the section says so and why.\n\n",
+    );
+    for e in EXPERIMENTS {
+        let Ok(section) = std::fs::read_to_string(dir.join(e.name).join("report.md")) else {
+            continue;
+        };
+        let _ = writeln!(report, "## {}\n\n{}\n", e.name, relink(&section, e.name));
+    }
+    Ok(report)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::relink;
+
+    #[test]
+    fn relink_moves_bare_figures_into_the_experiment_folder_only() {
+        let s = "![a](fig.png) see [docs](../docs/rl.md) and ![b](x/y.png)";
+        assert_eq!(
+            relink(s, "soccer"),
+            "![a](soccer/fig.png) see [docs](../docs/rl.md) and ![b](x/y.png)"
+        );
+    }
 }

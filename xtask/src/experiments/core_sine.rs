@@ -210,6 +210,23 @@ pub fn figure(runs: &[Run], path: &Path) -> Result<(), String> {
     root.present().map_err(|e| e.to_string())
 }
 
+/// `core-sine/results.json`: the settings and, per order, what the table of the report shows.
+pub fn results_json(s: &Settings, runs: &[Run]) -> serde_json::Value {
+    serde_json::json!({
+        "samples": s.samples,
+        "delta": s.delta,
+        "eps_max": s.eps_max,
+        "grid": s.grid,
+        "runs": runs.iter().map(|r| serde_json::json!({
+            "order": format!("{:?}", r.order),
+            "components": r.components.len(),
+            "created": r.created,
+            "removed": r.removed,
+            "recall_rmse": r.rmse,
+        })).collect::<Vec<_>>(),
+    })
+}
+
 /// Report section for the runs.
 pub fn report(runs: &[Run], figure: &str) -> String {
     let mut s = String::from(

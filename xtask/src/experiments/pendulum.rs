@@ -120,11 +120,18 @@ pub struct Results {
     pub long: Vec<(String, Method)>,
 }
 
+/// Runs `f` for every seed in parallel, with a progress bar over the runs.
 fn runs(seeds: u64, f: impl Fn(u64) -> Result<Run, String> + Sync) -> Result<Method, String> {
+    let bar = super::progress::bar(seeds, "pendulum", "runs");
     let runs = (0..seeds)
         .into_par_iter()
-        .map(&f)
+        .map(|k| {
+            let r = f(k);
+            bar.inc(1);
+            r
+        })
         .collect::<Result<Vec<_>, _>>()?;
+    bar.finish_and_clear();
     Ok(Method { runs })
 }
 

@@ -203,6 +203,23 @@ pub fn figure(laps: &[Lap], path: &Path) -> Result<(), String> {
     root.present().map_err(|e| e.to_string())
 }
 
+/// `sim-worlds/results.json`: per world, its name, the lap's summary and its path length.
+pub fn results_json(laps: &[Lap]) -> serde_json::Value {
+    let length = |p: &[(f64, f64)]| {
+        p.windows(2)
+            .map(|w| (w[1].0 - w[0].0).hypot(w[1].1 - w[0].1))
+            .sum::<f64>()
+    };
+    serde_json::json!({
+        "worlds": laps.iter().map(|l| serde_json::json!({
+            "world": l.world.name,
+            "summary": l.summary,
+            "path_m": length(&l.path),
+            "steps": l.path.len(),
+        })).collect::<Vec<_>>(),
+    })
+}
+
 /// Report section.
 pub fn report(laps: &[Lap], figure: &str) -> String {
     let mut s = String::from(

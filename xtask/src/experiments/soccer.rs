@@ -365,7 +365,11 @@ pub fn figure7(r: &Results, path: &Path) -> Result<(), String> {
             chart
                 .draw_series(DashedLineSeries::new(hline(v), 10, 6, col.stroke_width(2)))
                 .map_err(|e| e.to_string())?
-                .label(format!("{name} (mean of {} episodes): {v:.1}", eps.len()))
+                .label(format!(
+                    "{name} (mean of {} episodes): {v:.1} {}",
+                    eps.len(),
+                    if title.starts_with("(a)") { "m" } else { "s" }
+                ))
                 .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], col.stroke_width(2)));
         }
         chart
