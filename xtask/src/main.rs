@@ -3,10 +3,11 @@
 //! - `cargo xtask reproduce [NAME…] [--quick] [--out DIR]` runs the paper's experiments (in
 //!   release) and writes their figures, `results.json` files and `REPORT.md` under
 //!   `docs/results/` (or DIR); `cargo xtask reproduce list` names them with their durations.
+//! - `cargo xtask test [--no-python]` runs every cargo test, then the Python package's tests.
 //! - `cargo xtask bench [NAME…] [--quick]` runs benchmarks and writes `docs/bench/NAME.md`.
 //!
-//! xtask itself only orchestrates: every experiment and benchmark is built and run with
-//! `cargo … --release`, so results are optimised even though xtask is a debug build.
+//! The experiments run inside xtask, which the `cargo xtask` alias builds in release
+//! (`.cargo/config.toml`); benchmarks and tests are run through `cargo`.
 
 mod commands;
 mod experiments;
@@ -33,6 +34,13 @@ enum Command {
         #[arg(long, value_name = "DIR")]
         out: Option<std::path::PathBuf>,
     },
+    /// Run every test: the workspace's cargo tests, then the Python package's pytest suite
+    /// (built with maturin into target/py-venv).
+    Test {
+        /// Only the cargo tests.
+        #[arg(long)]
+        no_python: bool,
+    },
     /// Run benchmarks and write docs/bench/NAME.md (all known ones by default).
     Bench {
         /// Benchmarks to run.
@@ -48,6 +56,7 @@ fn main() {
     let result = match cli.command {
         Command::Reproduce { names, quick, out } => commands::reproduce::run(&names, quick, out),
         Command::Bench { names, quick } => commands::bench::run(&names, quick),
+        Command::Test { no_python } => commands::test::run(!no_python),
     };
     if let Err(e) = result {
         eprintln!("xtask: {e}");

@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod reproduce;
+pub mod test;
 
 use std::path::PathBuf;
 use std::process::Command;

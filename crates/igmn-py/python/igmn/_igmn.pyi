@@ -1,0 +1,92 @@
+"""Type stubs of the extension module (see igmn/__init__.py for an overview)."""
+
+from os import PathLike
+from typing import Optional, Sequence, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+Bound = Union[float, Sequence[float]]
+Array = npt.ArrayLike
+
+class IgmnError(Exception):
+    """Base class of the errors that are not bad input (those raise ValueError)."""
+
+class EmptyModelError(IgmnError):
+    """The model has no component yet."""
+
+class NumericalError(IgmnError):
+    """A numerical failure (a covariance lost positive definiteness)."""
+
+class CorruptModelError(IgmnError):
+    """A model file or byte string is corrupt or of another version."""
+
+class UnknownComponentError(IgmnError):
+    """No component has that id."""
+
+class Igmn:
+    """An Incremental Gaussian Mixture Network over named regions."""
+
+    def __init__(
+        self,
+        regions: Sequence[Tuple[str, int, Bound, Bound]],
+        *,
+        delta: Optional[float] = None,
+        eps_max: Optional[float] = None,
+        tau: Optional[float] = None,
+        beta: Optional[float] = None,
+        reconstruction: Optional[str] = None,
+        removal: Optional[str] = None,
+        rho: Optional[float] = None,
+        v_min: Optional[float] = None,
+        sp_min: Optional[float] = None,
+        update: Optional[str] = None,
+        posterior: Optional[str] = None,
+        after_create: Optional[str] = None,
+        pd_loss: Optional[str] = None,
+        raw_densities: bool = False,
+        engine: Optional[str] = None,
+        parallelism: Optional[str] = None,
+        refresh_every: Optional[int] = None,
+        variance_floor: Optional[float] = None,
+    ) -> None: ...
+    def learn(self, z: Array) -> Optional[int]:
+        """Learns one vector; returns the id of the component it created, or None."""
+    def learn_many(self, z: Array) -> int:
+        """Learns every row in order (one pass, GIL released); returns components created."""
+    def posterior(self, z: Array) -> np.ndarray:
+        """p(j | z) per component: shape (K,) for a row, (n, K) for a batch."""
+    def log_likelihood(self, z: Array) -> Union[float, np.ndarray]:
+        """log p(z): a float for a row, shape (n,) for a batch."""
+    def most_likely(self, z: Array) -> Tuple[int, float]:
+        """(id, posterior) of the most likely component of a row."""
+    def recall(
+        self, given: Sequence[str], values: Array, target: Sequence[str]
+    ) -> Tuple[np.ndarray, np.ndarray]:
+        """(mean, cov) of the target regions: (t,), (t, t) for a row; (n, t), (n, t, t) for a batch."""
+    def __len__(self) -> int: ...
+    @property
+    def dim(self) -> int: ...
+    @property
+    def regions(self) -> list[Tuple[str, int, list[float], list[float]]]: ...
+    @property
+    def ids(self) -> np.ndarray: ...
+    @property
+    def means(self) -> np.ndarray: ...
+    @property
+    def covariances(self) -> np.ndarray: ...
+    @property
+    def sp(self) -> np.ndarray: ...
+    @property
+    def age(self) -> np.ndarray: ...
+    @property
+    def prior(self) -> np.ndarray: ...
+    @property
+    def stats(self) -> Tuple[int, int, int]:
+        """(vectors learned, components created, components removed)."""
+    def save(self, path: Union[str, PathLike[str]]) -> None: ...
+    @staticmethod
+    def load(path: Union[str, PathLike[str]]) -> "Igmn": ...
+    def to_bytes(self) -> bytes: ...
+    @staticmethod
+    def from_bytes(data: bytes) -> "Igmn": ...

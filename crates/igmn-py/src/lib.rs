@@ -1,0 +1,642 @@
+//! Python bindings of igmn-core: the `igmn._igmn` extension module of the `igmn` package.
+//!
+//! One class, `Igmn`, over [`igmn_core::Igmn`], with numpy arrays in and out; errors become
+//! `ValueError` (bad input), `OSError` (files) or the `IgmnError` hierarchy (the rest), and a
+//! failed call leaves the model as it was.
+
+use igmn_core::{
+    AfterCreate, Engine, Igmn, IgmnConfig, IgmnError, Novelty, Parallelism, PdLoss, PosteriorForm,
+    Reconstruction, Region, Removal, UpdateForm,
+};
+use numpy::{
+    PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods,
+};
+use pyo3::create_exception;
+use pyo3::exceptions::{PyException, PyOSError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyBytes, PyTuple};
+
+create_exception!(
+    _igmn,
+    IgmnError_,
+    PyException,
+    "Base class of the errors of igmn that are not bad input."
+);
+create_exception!(
+    _igmn,
+    EmptyModelError,
+    IgmnError_,
+    "The model has no component yet."
+);
+create_exception!(
+    _igmn,
+    NumericalError,
+    IgmnError_,
+    "A numerical failure (a covariance lost positive definiteness)."
+);
+create_exception!(
+    _igmn,
+    CorruptModelError,
+    IgmnError_,
+    "A model file or byte string is corrupt or of another version."
+);
+create_exception!(
+    _igmn,
+    UnknownComponentError,
+    IgmnError_,
+    "No component has that id."
+);
+
+/// Maps a core error to the Python exception a user expects.
+fn err(e: IgmnError) -> PyErr {
+    let msg = e.to_string();
+    match e {
+        IgmnError::EmptyModel => EmptyModelError::new_err(msg),
+        IgmnError::UnknownComponent(_) => UnknownComponentError::new_err(msg),
+        IgmnError::NotPositiveDefinite { .. } | IgmnError::Numerical(_) => {
+            NumericalError::new_err(msg)
+        }
+        IgmnError::CorruptModel(_) | IgmnError::Incompatible(_) => CorruptModelError::new_err(msg),
+        IgmnError::Io { .. } => PyOSError::new_err(msg),
+        IgmnError::StalePlan => IgmnError_::new_err(msg),
+        _ => PyValueError::new_err(msg),
+    }
+}
+
+fn bad(msg: impl Into<String>) -> PyErr {
+    PyValueError::new_err(msg.into())
+}
+
+/// A bound that is one number for every value of a region, or one per value.
+fn bound(v: &Bound<'_, PyAny>, dim: usize, what: &str, name: &str) -> PyResult<Vec<f64>> {
+    if let Ok(x) = v.extract::<f64>() {
+        return Ok(vec![x; dim]);
+    }
+    let xs: Vec<f64> = v.extract().map_err(|_| {
+        bad(format!(
+            "region `{name}`: {what} must be a number or a sequence of numbers"
+        ))
+    })?;
+    if xs.len() != dim {
+        return Err(bad(format!(
+            "region `{name}`: {what} has {} values, the region {dim}",
+            xs.len()
+        )));
+    }
+    Ok(xs)
+}
+
+fn choice<T: Copy>(
+    value: Option<&str>,
+    default: T,
+    options: &[(&str, T)],
+    what: &str,
+) -> PyResult<T> {
+    let Some(v) = value else { return Ok(default) };
+    options
+        .iter()
+        .find(|(n, _)| *n == v)
+        .map(|(_, t)| *t)
+        .ok_or_else(|| {
+            let names: Vec<&str> = options.iter().map(|(n, _)| *n).collect();
+            bad(format!(
+                "{what} must be one of {}, not {v:?}",
+                names.join(", ")
+            ))
+        })
+}
+
+/// A vector or a batch of rows from any numpy-convertible float array: (rows, row length, data
+/// row-major, whether it was 1-D).
+fn rows(a: &PyReadonlyArrayDyn<'_, f64>) -> PyResult<(usize, usize, Vec<f64>, bool)> {
+    let shape = a.shape().to_vec();
+    let data: Vec<f64> = match a.as_slice() {
+        Ok(s) => s.to_vec(),
+        Err(_) => a.as_array().iter().copied().collect(),
+    };
+    match shape.as_slice() {
+        [n] => Ok((1, *n, data, true)),
+        [r, n] => Ok((*r, *n, data, false)),
+        _ => Err(bad(format!(
+            "expected a 1-D row or a 2-D batch, got shape {shape:?}"
+        ))),
+    }
+}
+
+fn check_rows(data: &[f64], n: usize, want: usize, what: &str) -> PyResult<()> {
+    if n != want {
+        return Err(bad(format!(
+            "{what} rows have {n} values, the model expects {want}"
+        )));
+    }
+    if let Some(i) = data.iter().position(|v| !v.is_finite()) {
+        return Err(bad(format!(
+            "{what}: value {} at row {}, column {} is not finite",
+            data[i],
+            i / n.max(1),
+            i % n.max(1)
+        )));
+    }
+    Ok(())
+}
+
+/// An Incremental Gaussian Mixture Network.
+///
+/// `Igmn(regions, *, delta=…, eps_max=…, …)` with `regions` a list of `(name, dim, lo, hi)`
+/// (lo and hi a number or one per value: the approximate domain of each value, the paper's eq. 2),
+/// or `Igmn.from_data(Z, regions=[(name, dim), …])` to take the domains from data. The options
+/// are the `igmn learn` flags with `_` for `-`; `None` means the library's default.
+#[pyclass(module = "igmn._igmn", name = "Igmn")]
+#[derive(Clone)]
+struct PyIgmn {
+    net: Igmn,
+}
+
+#[allow(clippy::too_many_arguments)]
+fn build_config(
+    regions: Vec<Region>,
+    delta: Option<f64>,
+    eps_max: Option<f64>,
+    tau: Option<f64>,
+    beta: Option<f64>,
+    reconstruction: Option<&str>,
+    removal: Option<&str>,
+    rho: Option<f64>,
+    v_min: Option<f64>,
+    sp_min: Option<f64>,
+    update: Option<&str>,
+    posterior: Option<&str>,
+    after_create: Option<&str>,
+    pd_loss: Option<&str>,
+    raw_densities: bool,
+    engine: Option<&str>,
+    parallelism: Option<&str>,
+    refresh_every: Option<u32>,
+    variance_floor: Option<f64>,
+) -> PyResult<IgmnConfig> {
+    let mut c = IgmnConfig::new(regions);
+    if let Some(d) = delta {
+        c.delta = d;
+    }
+    let given = [eps_max.is_some(), tau.is_some(), beta.is_some()];
+    if given.iter().filter(|g| **g).count() > 1 {
+        return Err(bad(
+            "give at most one of eps_max, tau and beta (the novelty criterion)",
+        ));
+    }
+    if let Some(e) = eps_max {
+        c.novelty = Novelty::ErrorDriven { eps_max: e };
+    } else if let Some(t) = tau {
+        c.novelty = Novelty::Likelihood { tau: t };
+    } else if let Some(b) = beta {
+        c.novelty = Novelty::ChiSquare { beta: b };
+    }
+    c.reconstruction = choice(
+        reconstruction,
+        c.reconstruction,
+        &[
+            ("posterior-mean", Reconstruction::PosteriorMean),
+            ("recall-others", Reconstruction::RecallOthers),
+        ],
+        "reconstruction",
+    )?;
+    let default_rho = match c.removal {
+        Removal::Rate { rho } => rho,
+        _ => 0.01,
+    };
+    c.removal = match removal {
+        None if rho.is_none() => c.removal,
+        None | Some("rate") => Removal::Rate {
+            rho: rho.unwrap_or(default_rho),
+        },
+        Some("absolute") => Removal::Absolute,
+        Some("off") => Removal::Off,
+        Some(v) => {
+            return Err(bad(format!(
+                "removal must be one of rate, absolute, off, not {v:?}"
+            )));
+        }
+    };
+    c.v_min = v_min.or(c.v_min);
+    c.sp_min = sp_min.or(c.sp_min);
+    c.update_form = choice(
+        update,
+        c.update_form,
+        &[("exact", UpdateForm::Exact), ("paper", UpdateForm::Paper)],
+        "update",
+    )?;
+    c.posterior = choice(
+        posterior,
+        c.posterior,
+        &[
+            ("joint", PosteriorForm::Joint),
+            ("region-product", PosteriorForm::RegionProduct),
+        ],
+        "posterior",
+    )?;
+    c.after_create = choice(
+        after_create,
+        c.after_create,
+        &[
+            ("nothing", AfterCreate::Nothing),
+            ("update-all", AfterCreate::UpdateAll),
+        ],
+        "after_create",
+    )?;
+    c.pd_loss = choice(
+        pd_loss,
+        c.pd_loss,
+        &[
+            ("keep-previous", PdLoss::KeepPrevious),
+            ("silence", PdLoss::Silence),
+        ],
+        "pd_loss",
+    )?;
+    c.raw_densities = raw_densities;
+    c.engine = choice(
+        engine,
+        c.engine,
+        &[("fast", Engine::Fast), ("naive", Engine::Naive)],
+        "engine",
+    )?;
+    c.parallelism = choice(
+        parallelism,
+        c.parallelism,
+        &[
+            ("auto", Parallelism::Auto),
+            ("sequential", Parallelism::Sequential),
+            ("parallel", Parallelism::Parallel),
+        ],
+        "parallelism",
+    )?;
+    if let Some(r) = refresh_every {
+        c.refresh_every = r;
+    }
+    if let Some(f) = variance_floor {
+        c.variance_floor = f;
+    }
+    Ok(c)
+}
+
+impl PyIgmn {
+    fn names(&self, regions: &[String]) -> PyResult<Vec<usize>> {
+        regions
+            .iter()
+            .map(|r| self.net.region_index(r).map_err(err))
+            .collect()
+    }
+    fn width(&self, idx: &[usize]) -> usize {
+        idx.iter()
+            .map(|&i| self.net.config().regions()[i].dim())
+            .sum()
+    }
+    fn full_rows(
+        &self,
+        z: &PyReadonlyArrayDyn<'_, f64>,
+    ) -> PyResult<(usize, usize, Vec<f64>, bool)> {
+        let r = rows(z)?;
+        check_rows(&r.2, r.1, self.net.dim(), "z")?;
+        Ok(r)
+    }
+}
+
+#[pymethods]
+impl PyIgmn {
+    #[new]
+    #[pyo3(signature = (regions, *, delta=None, eps_max=None, tau=None, beta=None, reconstruction=None, removal=None, rho=None, v_min=None, sp_min=None, update=None, posterior=None, after_create=None, pd_loss=None, raw_densities=false, engine=None, parallelism=None, refresh_every=None, variance_floor=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        regions: Vec<Bound<'_, PyTuple>>,
+        delta: Option<f64>,
+        eps_max: Option<f64>,
+        tau: Option<f64>,
+        beta: Option<f64>,
+        reconstruction: Option<&str>,
+        removal: Option<&str>,
+        rho: Option<f64>,
+        v_min: Option<f64>,
+        sp_min: Option<f64>,
+        update: Option<&str>,
+        posterior: Option<&str>,
+        after_create: Option<&str>,
+        pd_loss: Option<&str>,
+        raw_densities: bool,
+        engine: Option<&str>,
+        parallelism: Option<&str>,
+        refresh_every: Option<u32>,
+        variance_floor: Option<f64>,
+    ) -> PyResult<Self> {
+        let regions = regions
+            .iter()
+            .map(|t| {
+                if t.len() != 4 {
+                    return Err(bad("each region is a tuple (name, dim, lo, hi)"));
+                }
+                let name: String = t
+                    .get_item(0)?
+                    .extract()
+                    .map_err(|_| bad("a region's name must be a string"))?;
+                let dim: usize = t
+                    .get_item(1)?
+                    .extract()
+                    .map_err(|_| bad(format!("region `{name}`: dim must be a positive integer")))?;
+                let lo = bound(&t.get_item(2)?, dim, "lo", &name)?;
+                let hi = bound(&t.get_item(3)?, dim, "hi", &name)?;
+                Ok(Region::new(name, lo, hi))
+            })
+            .collect::<PyResult<Vec<_>>>()?;
+        let cfg = build_config(
+            regions,
+            delta,
+            eps_max,
+            tau,
+            beta,
+            reconstruction,
+            removal,
+            rho,
+            v_min,
+            sp_min,
+            update,
+            posterior,
+            after_create,
+            pd_loss,
+            raw_densities,
+            engine,
+            parallelism,
+            refresh_every,
+            variance_floor,
+        )?;
+        Ok(PyIgmn {
+            net: Igmn::new(cfg).map_err(err)?,
+        })
+    }
+
+    /// Learns one vector z (1-D, the regions' values concatenated); returns the id of the
+    /// component it created, or None.
+    fn learn(&mut self, z: PyReadonlyArrayDyn<'_, f64>) -> PyResult<Option<u64>> {
+        let (r, _, data, one) = self.full_rows(&z)?;
+        if !one || r != 1 {
+            return Err(bad("learn takes one 1-D row; use learn_many for a batch"));
+        }
+        Ok(self.net.learn(&data).map_err(err)?.created)
+    }
+
+    /// Learns every row of Z (2-D) in order, in one pass, without the GIL; returns the number of
+    /// components created. Every row is checked first: on bad input nothing is learned.
+    fn learn_many(&mut self, py: Python<'_>, z: PyReadonlyArrayDyn<'_, f64>) -> PyResult<usize> {
+        let (r, n, data, _) = self.full_rows(&z)?;
+        let net = &mut self.net;
+        let created = py.allow_threads(|| -> Result<usize, (usize, IgmnError)> {
+            let mut created = 0;
+            for i in 0..r {
+                let out = net.learn(&data[i * n..(i + 1) * n]).map_err(|e| (i, e))?;
+                created += out.created.is_some() as usize;
+            }
+            Ok(created)
+        });
+        created.map_err(|(i, e)| {
+            let p = err(e);
+            Python::with_gil(|py| {
+                let msg = format!("row {i}: {}", p.value(py));
+                PyErr::from_type(p.get_type(py), msg)
+            })
+        })
+    }
+
+    /// Posterior p(j | z) of every component (1-D z → 1-D array; 2-D Z → one row per row).
+    fn posterior<'py>(
+        &self,
+        py: Python<'py>,
+        z: PyReadonlyArrayDyn<'py, f64>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let (r, n, data, one) = self.full_rows(&z)?;
+        let k = self.net.len();
+        let mut out = Vec::with_capacity(r * k);
+        for i in 0..r {
+            out.extend(self.net.posterior(&data[i * n..(i + 1) * n]).map_err(err)?);
+        }
+        if one {
+            Ok(PyArray1::from_vec(py, out).into_any())
+        } else {
+            Ok(PyArray1::from_vec(py, out).reshape([r, k])?.into_any())
+        }
+    }
+
+    /// log p(z) of the mixture (a float for a 1-D z, an array for a 2-D batch).
+    fn log_likelihood<'py>(
+        &self,
+        py: Python<'py>,
+        z: PyReadonlyArrayDyn<'py, f64>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let (r, n, data, one) = self.full_rows(&z)?;
+        let v: Vec<f64> = (0..r)
+            .map(|i| {
+                self.net
+                    .log_likelihood(&data[i * n..(i + 1) * n])
+                    .map_err(err)
+            })
+            .collect::<PyResult<_>>()?;
+        if one {
+            Ok(v[0].into_pyobject(py)?.into_any())
+        } else {
+            Ok(PyArray1::from_vec(py, v).into_any())
+        }
+    }
+
+    /// The most likely component of z and its posterior: (id, p).
+    fn most_likely(&self, z: PyReadonlyArrayDyn<'_, f64>) -> PyResult<(u64, f64)> {
+        let (r, _, data, one) = self.full_rows(&z)?;
+        if !one || r != 1 {
+            return Err(bad("most_likely takes one 1-D row"));
+        }
+        self.net.most_likely(&data).map_err(err)
+    }
+
+    /// Estimates the `target` regions from the `given` regions' `values` (one 1-D row, or a
+    /// 2-D batch): returns (mean, cov) with shapes (t,), (t, t) or (n, t), (n, t, t). Regions
+    /// in neither list are marginalised out. A batch is computed without the GIL and gives
+    /// exactly what row-by-row calls give.
+    fn recall<'py>(
+        &self,
+        py: Python<'py>,
+        given: Vec<String>,
+        values: PyReadonlyArrayDyn<'py, f64>,
+        target: Vec<String>,
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+        let (gi, ti) = (self.names(&given)?, self.names(&target)?);
+        let (r, n, data, one) = rows(&values)?;
+        check_rows(&data, n, self.width(&gi), "values")?;
+        let t = self.width(&ti);
+        let net = &self.net;
+        let plan = net.prepare_recall(&gi, &ti).map_err(err)?;
+        let (means, covs) = py
+            .allow_threads(|| -> igmn_core::Result<(Vec<f64>, Vec<f64>)> {
+                let mut means = Vec::with_capacity(r * t);
+                let mut covs = Vec::with_capacity(r * t * t);
+                for i in 0..r {
+                    let e = plan.recall(net, &data[i * n..(i + 1) * n])?;
+                    means.extend(e.mean);
+                    covs.extend(e.cov);
+                }
+                Ok((means, covs))
+            })
+            .map_err(err)?;
+        if one {
+            Ok((
+                PyArray1::from_vec(py, means).into_any(),
+                PyArray1::from_vec(py, covs).reshape([t, t])?.into_any(),
+            ))
+        } else {
+            let m: Bound<'py, PyArray2<f64>> = PyArray1::from_vec(py, means).reshape([r, t])?;
+            let c: Bound<'py, PyArray3<f64>> = PyArray1::from_vec(py, covs).reshape([r, t, t])?;
+            Ok((m.into_any(), c.into_any()))
+        }
+    }
+
+    /// Number of components.
+    fn __len__(&self) -> usize {
+        self.net.len()
+    }
+
+    /// Dimension D of a full vector.
+    #[getter]
+    fn dim(&self) -> usize {
+        self.net.dim()
+    }
+
+    /// The regions as (name, dim, lo, hi) tuples, lo and hi lists.
+    #[getter]
+    fn regions(&self) -> Vec<(String, usize, Vec<f64>, Vec<f64>)> {
+        self.net
+            .config()
+            .regions()
+            .iter()
+            .map(|r| (r.name.clone(), r.dim(), r.min.clone(), r.max.clone()))
+            .collect()
+    }
+
+    /// Component ids (stable across learning), in component order.
+    #[getter]
+    fn ids<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<u64>> {
+        PyArray1::from_vec(py, self.net.components().map(|c| c.id()).collect())
+    }
+
+    /// Means, shape (K, D).
+    #[getter]
+    fn means<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let (k, d) = (self.net.len(), self.net.dim());
+        let v: Vec<f64> = self
+            .net
+            .components()
+            .flat_map(|c| c.mean().to_vec())
+            .collect();
+        PyArray1::from_vec(py, v).reshape([k, d])
+    }
+
+    /// Covariance matrices, shape (K, D, D).
+    #[getter]
+    fn covariances<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray3<f64>>> {
+        let (k, d) = (self.net.len(), self.net.dim());
+        let v: Vec<f64> = self.net.components().flat_map(|c| c.covariance()).collect();
+        PyArray1::from_vec(py, v).reshape([k, d, d])
+    }
+
+    /// Accumulated posteriors sp_j, shape (K,).
+    #[getter]
+    fn sp<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_vec(py, self.net.components().map(|c| c.sp()).collect())
+    }
+
+    /// Ages v_j (vectors seen since creation), shape (K,).
+    #[getter]
+    fn age<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<u64>> {
+        PyArray1::from_vec(py, self.net.components().map(|c| c.age()).collect())
+    }
+
+    /// Priors p(j) = sp_j / Σ sp, shape (K,).
+    #[getter]
+    fn prior<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_vec(py, self.net.components().map(|c| c.prior()).collect())
+    }
+
+    /// Counters: vectors learned, components created and removed.
+    #[getter]
+    fn stats(&self) -> (u64, u64, u64) {
+        let s = self.net.stats();
+        (s.learned, s.created, s.removed)
+    }
+
+    /// Writes the model to `path` in the format of `igmn learn --model` (atomically).
+    fn save(&self, path: std::path::PathBuf) -> PyResult<()> {
+        self.net.save(path).map_err(err)
+    }
+
+    /// Reads a model written by `save` or by `igmn learn --model`.
+    #[staticmethod]
+    fn load(path: std::path::PathBuf) -> PyResult<Self> {
+        Ok(PyIgmn {
+            net: Igmn::load(path).map_err(err)?,
+        })
+    }
+
+    /// The model as bytes (the model file's format).
+    fn to_bytes<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyBytes>> {
+        Ok(PyBytes::new(py, &self.net.to_bytes().map_err(err)?))
+    }
+
+    /// A model from `to_bytes`' bytes.
+    #[staticmethod]
+    fn from_bytes(data: &[u8]) -> PyResult<Self> {
+        Ok(PyIgmn {
+            net: Igmn::from_bytes(data).map_err(err)?,
+        })
+    }
+
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, PyBytes>,))> {
+        let py = slf.py();
+        let ctor = slf.get_type().getattr("from_bytes")?;
+        Ok((ctor, (slf.borrow().to_bytes(py)?,)))
+    }
+
+    fn __copy__(&self) -> Self {
+        self.clone()
+    }
+
+    fn __deepcopy__(&self, _memo: &Bound<'_, PyAny>) -> Self {
+        self.clone()
+    }
+
+    fn __repr__(&self) -> String {
+        let regions: Vec<String> = self
+            .net
+            .config()
+            .regions()
+            .iter()
+            .map(|r| format!("{}:{}", r.name, r.dim()))
+            .collect();
+        format!(
+            "Igmn(regions=[{}], components={}, learned={})",
+            regions.join(", "),
+            self.net.len(),
+            self.net.stats().learned
+        )
+    }
+}
+
+/// The extension module.
+#[pymodule]
+fn _igmn(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyIgmn>()?;
+    let py = m.py();
+    m.add("IgmnError", py.get_type::<IgmnError_>())?;
+    m.add("EmptyModelError", py.get_type::<EmptyModelError>())?;
+    m.add("NumericalError", py.get_type::<NumericalError>())?;
+    m.add("CorruptModelError", py.get_type::<CorruptModelError>())?;
+    m.add(
+        "UnknownComponentError",
+        py.get_type::<UnknownComponentError>(),
+    )?;
+    Ok(())
+}

@@ -1,0 +1,207 @@
+"""The igmn package: the core object, its errors, persistence (with the `igmn` command when
+IGMN_CLI names it), pickling, batch against row-by-row, and the scikit-learn and river
+adapters."""
+
+import copy
+import json
+import os
+import pickle
+import subprocess
+
+import numpy as np
+import pytest
+
+import igmn
+
+
+def sine(n=400, seed=0):
+    rng = np.random.default_rng(seed)
+    x = rng.uniform(-3, 3, n)
+    return np.column_stack([x, np.sin(x) + rng.normal(0, 0.05, n)])
+
+
+def net_xy(**kw):
+    return igmn.Igmn([("x", 1, -3, 3), ("y", 1, -1.2, 1.2)], **kw)
+
+
+def test_learns_and_recalls_a_sine_with_its_uncertainty():
+    z = sine()
+    net = net_xy(delta=0.05)
+    created = net.learn_many(z)
+    assert created == net.stats[1] == len(net) + net.stats[2]
+    assert net.dim == 2 and net.stats[0] == len(z)
+    xs = np.linspace(-2.5, 2.5, 50)[:, None]
+    mean, cov = net.recall(["x"], xs, ["y"])
+    assert mean.shape == (50, 1) and cov.shape == (50, 1, 1)
+    assert np.sqrt(np.mean((mean[:, 0] - np.sin(xs[:, 0])) ** 2)) < 0.1
+    assert (cov > 0).all()
+    m1, c1 = net.recall(["x"], np.array([1.0]), ["y"])
+    assert m1.shape == (1,) and c1.shape == (1, 1)
+
+
+def test_learn_many_is_bit_identical_to_row_by_row_learning():
+    z = sine(300, 1)
+    a, b = net_xy(delta=0.05), net_xy(delta=0.05)
+    a.learn_many(z)
+    ids = [b.learn(row) for row in z]
+    assert sum(i is not None for i in ids) == a.stats[1]
+    assert a.to_bytes() == b.to_bytes()
+    assert np.array_equal(a.means, b.means) and np.array_equal(a.covariances, b.covariances)
+
+
+def test_batch_recall_and_queries_equal_single_rows_exactly():
+    net = net_xy(delta=0.05)
+    net.learn_many(sine())
+    xs = np.array([[-1.0], [0.2], [2.0]])
+    mean, cov = net.recall(["x"], xs, ["y"])
+    for i, x in enumerate(xs):
+        m, c = net.recall(["x"], x, ["y"])
+        assert np.array_equal(m, mean[i]) and np.array_equal(c, cov[i])
+    z = sine(5, 3)
+    post = net.posterior(z)
+    assert post.shape == (5, len(net))
+    assert np.allclose(post.sum(axis=1), 1.0)
+    for i, row in enumerate(z):
+        assert np.array_equal(net.posterior(row), post[i])
+        assert net.log_likelihood(row) == net.log_likelihood(z)[i]
+        j, p = net.most_likely(row)
+        assert net.ids[int(np.argmax(post[i]))] == j and p == post[i].max()
+
+
+def test_components_are_exposed_as_arrays():
+    net = net_xy(delta=0.05)
+    net.learn_many(sine())
+    k = len(net)
+    assert net.means.shape == (k, 2) and net.covariances.shape == (k, 2, 2)
+    assert net.sp.shape == net.age.shape == net.prior.shape == net.ids.shape == (k,)
+    assert np.isclose(net.prior.sum(), 1.0)
+    assert np.allclose(net.covariances, np.transpose(net.covariances, (0, 2, 1)))
+    assert all(np.linalg.eigvalsh(c).min() > 0 for c in net.covariances)
+    assert net.regions == [("x", 1, [-3.0], [3.0]), ("y", 1, [-1.2], [1.2])]
+
+
+def test_options_reach_the_network_and_bad_options_raise_value_error():
+    z = sine()
+    few, many = net_xy(delta=0.05, eps_max=0.3), net_xy(delta=0.05, eps_max=0.02)
+    few.learn_many(z)
+    many.learn_many(z)
+    assert len(few) < len(many)
+    chi = net_xy(delta=0.05, beta=0.1, removal="off", variance_floor=0.5, engine="naive")
+    chi.learn_many(z)
+    assert chi.stats[2] == 0
+    for kw in [dict(eps_max=0.1, tau=0.5), dict(removal="sometimes"), dict(engine="gpu"),
+               dict(delta=-1.0), dict(variance_floor=2.0), dict(update="other")]:
+        with pytest.raises(ValueError):
+            net_xy(**kw)
+    for regions in [[("x", 1, 0.0, 0.0)], [("x", 2, [0.0], [1.0, 2.0])], [("x", 1, 0.0)],
+                    [("x", 1, 0, 1), ("x", 1, 0, 1)], []]:
+        with pytest.raises(ValueError):
+            igmn.Igmn(regions)
+
+
+def test_bad_input_raises_and_leaves_the_model_unchanged():
+    net = net_xy(delta=0.05)
+    net.learn_many(sine(100))
+    before = net.to_bytes()
+    bad_rows = [np.array([np.nan, 0.0]), np.array([1.0]), np.array([np.inf, 0.0])]
+    for row in bad_rows:
+        with pytest.raises(ValueError):
+            net.learn(row)
+    batch = sine(10)
+    batch[7, 1] = np.nan
+    with pytest.raises(ValueError, match="row 7"):
+        net.learn_many(batch)
+    with pytest.raises(ValueError):
+        net.learn_many(np.zeros((3, 3)))
+    with pytest.raises(ValueError):
+        net.learn(np.zeros((2, 2)))
+    with pytest.raises(ValueError):
+        net.recall(["x"], np.array([np.nan]), ["y"])
+    with pytest.raises(ValueError):
+        net.recall(["nope"], np.array([0.0]), ["y"])
+    with pytest.raises(ValueError):
+        net.recall(["x"], np.array([0.0, 1.0]), ["y"])
+    with pytest.raises(ValueError):
+        net.recall(["x"], np.array([0.0]), ["x"])
+    assert net.to_bytes() == before
+
+
+def test_the_error_hierarchy():
+    empty = net_xy()
+    with pytest.raises(igmn.EmptyModelError):
+        empty.recall(["x"], np.array([0.0]), ["y"])
+    with pytest.raises(igmn.IgmnError):
+        empty.posterior(np.array([0.0, 0.0]))
+    with pytest.raises(igmn.CorruptModelError):
+        igmn.Igmn.from_bytes(b"not a model")
+    good = net_xy(delta=0.05)
+    good.learn_many(sine(50))
+    data = bytearray(good.to_bytes())
+    data[len(data) // 2] ^= 0xFF
+    with pytest.raises(igmn.IgmnError):
+        igmn.Igmn.from_bytes(bytes(data))
+    with pytest.raises(OSError):
+        igmn.Igmn.load("/nonexistent/dir/model.igmn")
+    assert issubclass(igmn.CorruptModelError, igmn.IgmnError)
+    assert not issubclass(igmn.IgmnError, ValueError)
+
+
+def test_save_load_pickle_and_copy_round_trip(tmp_path):
+    net = net_xy(delta=0.05)
+    net.learn_many(sine())
+    path = tmp_path / "m.igmn"
+    net.save(str(path))
+    for other in [igmn.Igmn.load(str(path)), pickle.loads(pickle.dumps(net)),
+                  copy.deepcopy(net), igmn.Igmn.from_bytes(net.to_bytes())]:
+        assert other.to_bytes() == net.to_bytes()
+        z = sine(20, 9)
+        a, b = copy.copy(net), other
+        a.learn_many(z)
+        b.learn_many(z)
+        assert a.to_bytes() == b.to_bytes(), "a reloaded model goes on learning bit for bit"
+    assert "components=" in repr(net)
+
+
+def test_from_data_takes_the_domains_from_the_columns():
+    z = sine()
+    net = igmn.from_data(z, [("x", 1), ("y", 1)], delta=0.05)
+    (_, _, xlo, xhi), (_, _, ylo, yhi) = net.regions
+    assert xlo[0] == z[:, 0].min() and yhi[0] == z[:, 1].max()
+    const = np.column_stack([z[:, 0], np.ones(len(z))])
+    net = igmn.from_data(const)
+    net.learn_many(const)
+    with pytest.raises(ValueError):
+        igmn.from_data(z, [("x", 1)])
+
+
+CLI = os.environ.get("IGMN_CLI")
+
+
+@pytest.mark.skipif(CLI is None, reason="IGMN_CLI (the igmn binary) not given; cargo xtask test sets it")
+def test_models_move_between_the_cli_and_python(tmp_path):
+    z = sine(300, 4)
+    csv = tmp_path / "d.csv"
+    np.savetxt(csv, z, delimiter=",", header="x,y", comments="")
+    model = tmp_path / "m.igmn"
+    subprocess.run([CLI, "learn", str(csv), "--model", str(model), "--regions", "x:x,y:y",
+                    "--range-from-data", "--delta", "0.05", "-q"], check=True)
+    net = igmn.Igmn.load(str(model))
+    info = json.loads(subprocess.run([CLI, "inspect", "--model", str(model), "--json"],
+                                     check=True, capture_output=True, text=True).stdout)
+    assert len(info["components"]) == len(net)
+    assert info["stats"]["learned"] == net.stats[0] == 300
+    # Python continues the CLI's model and the CLI reads it back.
+    net.learn_many(sine(50, 5))
+    net.save(str(model))
+    info = json.loads(subprocess.run([CLI, "inspect", "--model", str(model), "--json"],
+                                     check=True, capture_output=True, text=True).stdout)
+    assert info["stats"]["learned"] == 350 and len(info["components"]) == len(net)
+    # Both recall the same values from the same model.
+    q = tmp_path / "q.csv"
+    np.savetxt(q, np.array([[0.5], [1.5]]), delimiter=",", header="x", comments="")
+    out = subprocess.run([CLI, "recall", str(q), "--model", str(model), "--given", "x",
+                          "--predict", "y", "--only"], check=True, capture_output=True,
+                         text=True).stdout.strip().splitlines()
+    cli_y = [float(line.split(",")[0]) for line in out[1:]]
+    py_y, _ = net.recall(["x"], np.array([[0.5], [1.5]]), ["y"])
+    assert np.allclose(cli_y, py_y[:, 0], rtol=1e-6, atol=1e-6)
