@@ -2,6 +2,10 @@
 //! release by the alias) and writes, per experiment, `DIR/NAME/` (figures, `results.json`,
 //! `report.md`), then `DIR/timings.json` and `DIR/REPORT.md`.
 //!
+//! Two runs write identical `results.json` files except for the wall-time keys (`wall_s*`,
+//! `us_per_*`, `*_ms`; some are keys the experiment issues ask for), which `timings.json` also
+//! collects per experiment.
+//!
 //! Each experiment module offers settings → run → results, and separate figure, results and
 //! report code; this file registers them, times them and assembles the report. `REPORT.md` is
 //! rebuilt from the `report.md` files present in `DIR`, so running one experiment refreshes its
@@ -239,7 +243,9 @@ pub fn run(names: &[String], quick: bool, out: Option<PathBuf>) -> Result<(), St
         std::fs::create_dir_all(&sub)
             .map_err(|err| format!("creating {}: {err}", sub.display()))?;
         let t0 = Instant::now();
+        let mut measured = serde_json::Map::new();
         let outcome = (e.run)(&sub, quick).and_then(|o| {
+            collect_timings(&o.results, "", &mut measured);
             let json = serde_json::to_string_pretty(&o.results).map_err(|err| err.to_string())?;
             write(&sub.join("results.json"), &format!("{json}\n"))?;
             let head = format!(
@@ -254,7 +260,11 @@ pub fn run(names: &[String], quick: bool, out: Option<PathBuf>) -> Result<(), St
             Ok(()) => {
                 timings.insert(
                     e.name.to_string(),
-                    serde_json::json!({ "wall_s": (secs * 10.0).round() / 10.0, "quick": quick }),
+                    serde_json::json!({
+                        "wall_s": (secs * 10.0).round() / 10.0,
+                        "quick": quick,
+                        "in_results_json": measured,
+                    }),
                 );
                 summary.push(format!("  {:<11} ok      {secs:>7.1} s", e.name));
             }
@@ -290,6 +300,41 @@ pub fn run(names: &[String], quick: bool, out: Option<PathBuf>) -> Result<(), St
     }
 }
 
+/// `true` for a results.json key that holds a wall time (these alone differ between two runs).
+fn is_timing(key: &str) -> bool {
+    key.starts_with("wall_s") || key.starts_with("us_per_") || key.ends_with("_ms")
+}
+
+/// Copies every wall-time value of `v` into `out`, keyed by its JSON path (`a.b[2].c`).
+fn collect_timings(
+    v: &serde_json::Value,
+    path: &str,
+    out: &mut serde_json::Map<String, serde_json::Value>,
+) {
+    match v {
+        serde_json::Value::Object(m) => {
+            for (k, x) in m {
+                let p = if path.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{path}.{k}")
+                };
+                if is_timing(k) {
+                    out.insert(p, x.clone());
+                } else {
+                    collect_timings(x, &p, out);
+                }
+            }
+        }
+        serde_json::Value::Array(a) => {
+            for (i, x) in a.iter().enumerate() {
+                collect_timings(x, &format!("{path}[{i}]"), out);
+            }
+        }
+        _ => {}
+    }
+}
+
 /// REPORT.md from the per-experiment `report.md` files found in `dir`, in registry order.
 fn assemble(dir: &Path) -> Result<String, String> {
     let mut report = String::from(
@@ -310,7 +355,28 @@ fn assemble(dir: &Path) -> Result<String, String> {
 
 #[cfg(test)]
 mod tests {
-    use super::relink;
+    use super::{collect_timings, relink};
+
+    #[test]
+    fn timings_are_collected_by_key_name_at_any_depth() {
+        let v = serde_json::json!({
+            "seeds": 3,
+            "wall_s_total": 1.5,
+            "runs": [{ "us_per_decision": 9.0, "units": 4 }],
+            "mapping": { "match_merge_ms": [1.0, 2.0], "ate": 0.1 },
+        });
+        let mut out = serde_json::Map::new();
+        collect_timings(&v, "", &mut out);
+        let keys: Vec<&str> = out.keys().map(|k| k.as_str()).collect();
+        assert_eq!(
+            keys,
+            [
+                "mapping.match_merge_ms",
+                "runs[0].us_per_decision",
+                "wall_s_total"
+            ]
+        );
+    }
 
     #[test]
     fn relink_moves_bare_figures_into_the_experiment_folder_only() {

@@ -152,17 +152,7 @@ fn agreement_json(w: &WorldRun) -> serde_json::Value {
     })
 }
 
-/// Okabe–Ito colours (colour-blind safe), cycled.
-const PALETTE: [RGBColor; 8] = [
-    RGBColor(0, 114, 178),
-    RGBColor(230, 159, 0),
-    RGBColor(0, 158, 115),
-    RGBColor(204, 121, 167),
-    RGBColor(86, 180, 233),
-    RGBColor(213, 94, 0),
-    RGBColor(240, 228, 66),
-    RGBColor(0, 0, 0),
-];
+use super::plot::palette::CATEGORICAL as PALETTE;
 
 /// 2 × 3 panels: each world, coloured by IGMN's concept, ARAVQ's model vector, k-means' label.
 pub fn figure(r: &Results, path: &Path) -> Result<(), String> {

@@ -8,6 +8,7 @@ use igmn_mapping::{CarmenLog, Grid};
 use igmn_sim::World;
 use plotters::prelude::*;
 
+use super::plot::palette::{BLUE, GREEN, LIGHT_GREY, ORANGE};
 use super::plot::{draw_legend, ellipse, equal_aspect, init_fonts};
 
 /// Everything the report shows.
@@ -184,11 +185,6 @@ fn with_panel(
     Ok(())
 }
 
-const GREY: RGBColor = RGBColor(150, 150, 150);
-const BLUE: RGBColor = RGBColor(0, 114, 178);
-const ORANGE: RGBColor = RGBColor(213, 94, 0);
-const GREEN: RGBColor = RGBColor(0, 158, 115);
-
 /// The simulated runs: component ellipses (Mahalanobis 2) over the true walls, and the
 /// occupancy of the finer laser map.
 pub fn figure_sim(r: &Results, path: &Path) -> Result<(), String> {
@@ -229,7 +225,7 @@ pub fn figure_sim(r: &Results, path: &Path) -> Result<(), String> {
                 chart
                     .draw_series(LineSeries::new(
                         [(w.0, w.1), (w.2, w.3)],
-                        GREY.stroke_width(1),
+                        LIGHT_GREY.stroke_width(1),
                     ))
                     .map_err(|e| e.to_string())?;
             }
@@ -237,7 +233,9 @@ pub fn figure_sim(r: &Results, path: &Path) -> Result<(), String> {
                 .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
                 .map_err(|e| e.to_string())?
                 .label("true walls")
-                .legend(|(x, y)| PathElement::new([(x, y), (x + 18, y)], GREY.stroke_width(2)));
+                .legend(|(x, y)| {
+                    PathElement::new([(x, y), (x + 18, y)], LIGHT_GREY.stroke_width(2))
+                });
             let mut first = true;
             for c in run.corrected.global().components() {
                 let (m, cv) = (c.mean(), c.covariance());

@@ -7,6 +7,7 @@ use igmn_rl::experiments::{IgmnPendulum, Run, doya_run, igmn_run};
 use plotters::prelude::*;
 use rayon::prelude::*;
 
+use super::plot::palette::{BLUE, ORANGE};
 use super::plot::{draw_legend, init_fonts};
 
 /// Sizes of the runs.
@@ -273,9 +274,6 @@ pub fn results_json(r: &Results) -> serde_json::Value {
         }).collect::<Vec<_>>(),
     })
 }
-
-const BLUE: RGBColor = RGBColor(0, 114, 178);
-const ORANGE: RGBColor = RGBColor(213, 94, 0);
 
 /// Three panels: both methods on the same axes, then each alone; mean and 95 % band.
 pub fn figure(r: &Results, path: &Path) -> Result<(), String> {

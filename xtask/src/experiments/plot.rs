@@ -2,6 +2,35 @@
 
 use plotters::style::FontStyle;
 
+/// The figures' palette: Okabe & Ito's colour-blind-safe colours (plus greys), shared by
+/// every experiment so a method keeps its colour across figures.
+pub mod palette {
+    use plotters::style::RGBColor;
+    /// Blue: IGMN.
+    pub const BLUE: RGBColor = RGBColor(0, 114, 178);
+    /// Vermilion: the main baseline.
+    pub const ORANGE: RGBColor = RGBColor(213, 94, 0);
+    /// Bluish green: a second baseline, references.
+    pub const GREEN: RGBColor = RGBColor(0, 158, 115);
+    /// Reddish purple: the paper's values.
+    pub const PURPLE: RGBColor = RGBColor(204, 121, 167);
+    /// Dark grey: bounds and annotations.
+    pub const GREY: RGBColor = RGBColor(110, 110, 110);
+    /// Light grey: context (walls, reference data).
+    pub const LIGHT_GREY: RGBColor = RGBColor(150, 150, 150);
+    /// The eight Okabe–Ito colours, for categories (cycled).
+    pub const CATEGORICAL: [RGBColor; 8] = [
+        RGBColor(0, 114, 178),
+        RGBColor(230, 159, 0),
+        RGBColor(0, 158, 115),
+        RGBColor(204, 121, 167),
+        RGBColor(86, 180, 233),
+        RGBColor(213, 94, 0),
+        RGBColor(240, 228, 66),
+        RGBColor(0, 0, 0),
+    ];
+}
+
 static FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
 
 /// Registers the embedded DejaVu Sans as "sans-serif" (idempotent).

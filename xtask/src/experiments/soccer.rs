@@ -12,6 +12,7 @@ use igmn_sim::World;
 use plotters::prelude::*;
 use rayon::prelude::*;
 
+use super::plot::palette::{BLUE, GREEN, GREY, ORANGE, PURPLE};
 use super::plot::{draw_legend, equal_aspect, init_fonts};
 use super::progress;
 
@@ -242,12 +243,6 @@ pub fn results_json(r: &Results) -> serde_json::Value {
         },
     })
 }
-
-const BLUE: RGBColor = RGBColor(0, 114, 178);
-const ORANGE: RGBColor = RGBColor(213, 94, 0);
-const GREEN: RGBColor = RGBColor(0, 158, 115);
-const PURPLE: RGBColor = RGBColor(204, 121, 167);
-const GREY: RGBColor = RGBColor(110, 110, 110);
 
 fn smooth(v: &[f64], w: usize) -> Vec<f64> {
     (0..v.len())
