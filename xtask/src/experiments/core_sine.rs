@@ -8,7 +8,8 @@ use std::time::Instant;
 use igmn_core::{Igmn, IgmnConfig, Region};
 use plotters::prelude::*;
 
-use super::plot::{ellipse, init_fonts};
+use super::plot::palette::{BLUE, LIGHT_GREY, ORANGE};
+use super::plot::{draw_legend, ellipse, init_fonts};
 
 /// Order in which the samples are presented.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -134,7 +135,7 @@ pub fn figure(runs: &[Run], path: &Path) -> Result<(), String> {
     let pi = std::f64::consts::PI;
     for (area, r) in panels.iter().zip(runs) {
         let title = format!(
-            "{:?} order: {} components, recall RMSE {:.3}",
+            "{:?} order: {} components; RMSE of the recall against sin x {:.3}",
             r.order,
             r.components.len(),
             r.rmse
@@ -144,32 +145,37 @@ pub fn figure(runs: &[Run], path: &Path) -> Result<(), String> {
             .margin(12)
             .x_label_area_size(36)
             .y_label_area_size(44)
-            .build_cartesian_2d(-pi..pi, -1.6..1.6)
+            .build_cartesian_2d(-pi..pi, -1.6..2.4)
             .map_err(|e| e.to_string())?;
         chart
             .configure_mesh()
-            .x_desc("x")
+            .light_line_style(WHITE)
+            .x_desc("x (rad)")
             .y_desc("y")
             .label_style(("sans-serif", 14))
             .draw()
             .map_err(|e| e.to_string())?;
+        // The recalled ± 2σ band first, so samples, curves and ellipses stay visible on it.
+        let mut band: Vec<(f64, f64)> =
+            r.recall.iter().map(|&(x, m, s)| (x, m + 2.0 * s)).collect();
+        band.extend(r.recall.iter().rev().map(|&(x, m, s)| (x, m - 2.0 * s)));
+        chart
+            .draw_series(std::iter::once(Polygon::new(band, BLUE.mix(0.18).filled())))
+            .map_err(|e| e.to_string())?
+            .label("recalled y ± 2σ")
+            .legend(|(x, y)| {
+                Rectangle::new([(x, y - 5), (x + 18, y + 5)], BLUE.mix(0.18).filled())
+            });
         chart
             .draw_series(
                 r.samples
                     .iter()
                     .step_by(4)
-                    .map(|&(x, y)| Circle::new((x, y), 1, RGBColor(170, 170, 170).filled())),
+                    .map(|&(x, y)| Circle::new((x, y), 1, LIGHT_GREY.filled())),
             )
-            .map_err(|e| e.to_string())?;
-        for (i, (m, c)) in r.components.iter().enumerate() {
-            let s = chart
-                .draw_series(LineSeries::new(ellipse(*m, *c, 2.0), RED.stroke_width(1)))
-                .map_err(|e| e.to_string())?;
-            if i == 0 {
-                s.label("component (2σ ellipse)")
-                    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], RED));
-            }
-        }
+            .map_err(|e| e.to_string())?
+            .label("training samples (every 4th)")
+            .legend(|(x, y)| Circle::new((x + 9, y), 2, LIGHT_GREY.filled()));
         chart
             .draw_series(LineSeries::new(
                 (0..=200).map(|i| {
@@ -181,31 +187,30 @@ pub fn figure(runs: &[Run], path: &Path) -> Result<(), String> {
             .map_err(|e| e.to_string())?
             .label("sin x")
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLACK));
-        let band = RGBColor(120, 160, 230);
-        for sign in [-2.0, 2.0] {
-            chart
-                .draw_series(LineSeries::new(
-                    r.recall.iter().map(|&(x, m, s)| (x, m + sign * s)),
-                    band.stroke_width(1),
-                ))
-                .map_err(|e| e.to_string())?;
-        }
         chart
             .draw_series(LineSeries::new(
                 r.recall.iter().map(|&(x, m, _)| (x, m)),
                 BLUE.stroke_width(2),
             ))
             .map_err(|e| e.to_string())?
-            .label("recalled y (± 2σ)")
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLUE));
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 14))
-            .position(SeriesLabelPosition::UpperLeft)
-            .draw()
-            .map_err(|e| e.to_string())?;
+            .label("recalled y")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLUE.stroke_width(2)));
+        // Ellipses last, on top of everything.
+        for (i, (m, c)) in r.components.iter().enumerate() {
+            let s = chart
+                .draw_series(std::iter::once(PathElement::new(
+                    ellipse(*m, *c, 2.0),
+                    ORANGE.stroke_width(2),
+                )))
+                .map_err(|e| e.to_string())?;
+            if i == 0 {
+                s.label("component (2σ ellipse)").legend(|(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], ORANGE.stroke_width(2))
+                });
+            }
+        }
+        // The y range leaves a band above the curve for the legend.
+        draw_legend(&mut chart, SeriesLabelPosition::UpperLeft, 14, 0.9)?;
     }
     root.present().map_err(|e| e.to_string())
 }
