@@ -300,6 +300,207 @@ pub fn run(names: &[String], quick: bool, out: Option<PathBuf>) -> Result<(), St
     }
 }
 
+/// The value at a `/`-separated path of a JSON document (`a/b`; keys may contain dots).
+fn at<'a>(v: &'a serde_json::Value, path: &str) -> Option<&'a serde_json::Value> {
+    path.split('/').try_fold(v, |v, k| v.get(k))
+}
+
+/// "Every number the paper states", in one table, read from the results.json files present.
+fn glance(dir: &Path) -> String {
+    let read = |name: &str| -> Option<serde_json::Value> {
+        let text = std::fs::read_to_string(dir.join(name).join("results.json")).ok()?;
+        serde_json::from_str(&text).ok()
+    };
+    let num = |v: Option<&serde_json::Value>, digits: usize| -> String {
+        match v {
+            Some(serde_json::Value::Number(n)) => match n.as_f64() {
+                Some(x) if x.fract() == 0.0 && digits == 0 => format!("{x:.0}"),
+                Some(x) => format!("{x:.digits$}"),
+                None => n.to_string(),
+            },
+            Some(serde_json::Value::Null) | None => "—".into(),
+            Some(other) => other.to_string(),
+        }
+    };
+    // (experiment, what, paper, results.json path, digits, unit, note)
+    let rows: &[(&str, &str, &str, &str, usize, &str, &str)] = &[
+        (
+            "concepts",
+            "concepts, world (a)",
+            "4",
+            "world_a/concepts",
+            0,
+            "",
+            "components alive; see the concepts section",
+        ),
+        (
+            "concepts",
+            "concepts, world (b)",
+            "7",
+            "world_b/concepts",
+            0,
+            "",
+            "",
+        ),
+        (
+            "pendulum",
+            "IGMN units added (mean per run)",
+            "109.41",
+            "igmn/units_mean",
+            1,
+            "",
+            "the paper's continuous agent",
+        ),
+        (
+            "pendulum",
+            "first episode with mean t_up > 10 s, IGMN",
+            "early (Fig. 6a)",
+            "igmn/episodes_to_10s",
+            0,
+            "",
+            "— : never",
+        ),
+        (
+            "soccer",
+            "ball–goal distance, last 100 episodes",
+            "≈ 0.6 m",
+            "last100/final_distance_m",
+            2,
+            " m",
+            "mean over runs",
+        ),
+        (
+            "soccer",
+            "time to goal, last 100 episodes",
+            "≈ 65 s",
+            "last100/time_to_goal_s",
+            1,
+            " s",
+            "t_max = 300 s on failure",
+        ),
+        (
+            "soccer",
+            "goals, last 100 episodes (fraction)",
+            "\"great part\"",
+            "last100/goal_fraction",
+            3,
+            "",
+            "",
+        ),
+        (
+            "soccer",
+            "distance strongly reduced from episode",
+            "100",
+            "landmarks/distance_below_half_of_first50_episode",
+            0,
+            "",
+            "below half the first-50 mean; — : never",
+        ),
+        (
+            "soccer",
+            "time below 200 s from episode",
+            "80–200",
+            "landmarks/time_below_200s_episode",
+            0,
+            "",
+            "— : never",
+        ),
+        (
+            "soccer",
+            "minimum episode time",
+            "60 s",
+            "minimum_episode_time_s",
+            1,
+            " s",
+            "scripted player on the true state",
+        ),
+        (
+            "soccer",
+            "units added (mean per run)",
+            "138.32",
+            "units_mean",
+            1,
+            "",
+            "our δ and novelty test, not the paper's",
+        ),
+        (
+            "soccer",
+            "wall time per run (the paper's: 1000 episodes)",
+            "≈ 9,000 s",
+            "wall_s_per_run",
+            0,
+            " s",
+            "episodes per run: soccer/results.json",
+        ),
+        (
+            "mapping",
+            "components, simulated laser, ε_max 0.1",
+            "9",
+            "sim_laser/components/0.1",
+            0,
+            "",
+            "",
+        ),
+        (
+            "mapping",
+            "components, simulated laser, ε_max 0.01",
+            "76",
+            "sim_laser/components/0.01",
+            0,
+            "",
+            "",
+        ),
+        (
+            "mapping",
+            "components, simulated sonar",
+            "no count",
+            "sim_sonar/components",
+            0,
+            "",
+            "",
+        ),
+    ];
+    let mut out = String::from(
+        "## The paper's numbers at a glance\n\nRead from the `results.json` files below; each \
+         section explains its differences and names the command that produced it (a `--quick` \
+         run has fewer seeds, episodes and laps, so its \"last 100\" may be fewer).\n\n| experiment | number | paper | ours | note |\n\
+         |---|---|---:|---:|---|\n",
+    );
+    let mut any = false;
+    for (exp, what, paper, path, digits, unit, note) in rows {
+        let Some(v) = read(exp) else { continue };
+        any = true;
+        let ours = num(at(&v, path), *digits);
+        let unit = if ours == "—" { "" } else { unit };
+        out.push_str(&format!(
+            "| {exp} | {what} | {paper} | {ours}{unit} | {note} |\n"
+        ));
+    }
+    if let Some(v) = read("mapping") {
+        let slow = at(&v, "match_merge_ms")
+            .and_then(|m| m.as_array())
+            .map(|steps| {
+                let mut ms: Vec<f64> = steps
+                    .iter()
+                    .filter(|s| s.get("components").and_then(|c| c.as_f64()) > Some(500.0))
+                    .filter_map(|s| s.get("ms").and_then(|x| x.as_f64()))
+                    .collect();
+                ms.sort_by(f64::total_cmp);
+                ms.get(ms.len() / 2).copied()
+            });
+        if let Some(Some(median)) = slow {
+            out.push_str(&format!(
+                "| mapping | a mapping step with > 500 units (median) | < 30 ms | {median:.1} ms | Intel log, match + merge |\n"
+            ));
+        }
+    }
+    if !any {
+        return String::new();
+    }
+    out.push('\n');
+    out
+}
+
 /// `true` for a results.json key that holds a wall time (these alone differ between two runs).
 fn is_timing(key: &str) -> bool {
     key.starts_with("wall_s") || key.starts_with("us_per_") || key.ends_with("_ms")
@@ -344,6 +545,7 @@ fn assemble(dir: &Path) -> Result<String, String> {
          are in `NAME/results.json`, the wall times in `timings.json`. Where we differ from the \
          paper, the section says so and why.\n\n",
     );
+    report.push_str(&glance(dir));
     for e in EXPERIMENTS {
         let Ok(section) = std::fs::read_to_string(dir.join(e.name).join("report.md")) else {
             continue;
