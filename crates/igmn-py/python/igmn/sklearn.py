@@ -25,6 +25,19 @@ _OPTIONS = ("delta", "eps_max", "tau", "beta", "removal", "rho", "variance_floor
 
 
 class _Base(BaseEstimator):
+    # The network's options (None: the library's default) and the domains' margin, shared by
+    # both estimators (scikit-learn reads the parameters from this signature).
+    def __init__(self, delta=0.1, eps_max=None, tau=None, beta=None, removal=None, rho=None,
+                 variance_floor=None, margin=0.1):
+        self.delta = delta
+        self.eps_max = eps_max
+        self.tau = tau
+        self.beta = beta
+        self.removal = removal
+        self.rho = rho
+        self.variance_floor = variance_floor
+        self.margin = margin
+
     def _options(self):
         return {k: getattr(self, k) for k in _OPTIONS if getattr(self, k) is not None}
 
@@ -37,16 +50,6 @@ class _Base(BaseEstimator):
 class IGMNRegressor(RegressorMixin, _Base):
     """Regression by recall: learn the joint mixture over (X, y), predict E[y | X]."""
 
-    def __init__(self, delta=0.1, eps_max=None, tau=None, beta=None, removal=None, rho=None,
-                 variance_floor=None, margin=0.1):
-        self.delta = delta
-        self.eps_max = eps_max
-        self.tau = tau
-        self.beta = beta
-        self.removal = removal
-        self.rho = rho
-        self.variance_floor = variance_floor
-        self.margin = margin
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()
@@ -96,16 +99,6 @@ class IGMNRegressor(RegressorMixin, _Base):
 class IGMNDensity(ClusterMixin, DensityMixin, _Base):
     """A one-pass Gaussian mixture over X: clusters, posteriors and log-densities."""
 
-    def __init__(self, delta=0.1, eps_max=None, tau=None, beta=None, removal=None, rho=None,
-                 variance_floor=None, margin=0.1):
-        self.delta = delta
-        self.eps_max = eps_max
-        self.tau = tau
-        self.beta = beta
-        self.removal = removal
-        self.rho = rho
-        self.variance_floor = variance_floor
-        self.margin = margin
 
     def _learn(self, X, reset):
         X = validate_data(self, X, reset=reset, dtype=np.float64)
