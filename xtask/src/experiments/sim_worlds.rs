@@ -7,6 +7,7 @@ use std::path::Path;
 use igmn_sim::{Environment, LapSettings, ScriptedPlayer, Soccer, SoccerParams, World, record_lap};
 use plotters::prelude::*;
 
+use super::plot::palette::{BLUE, GREEN, ORANGE, PURPLE};
 use super::plot::{draw_legend, init_fonts};
 
 /// One world and what happened in it.
@@ -118,7 +119,7 @@ pub fn figure(laps: &[Lap], path: &Path) -> Result<(), String> {
         // Equal x/y scale: fit the world (plus a band above it for the legend) into the plot
         // area at one metres-per-pixel, centring the spare room.
         let pad = 0.5;
-        let band = 0.16 * (y1 - y0).max(x1 - x0) / 2.0;
+        let band = 0.2 * (y1 - y0).max(x1 - x0) / 2.0;
         let (pw, ph) = area.dim_in_pixel();
         let (plot_w, plot_h) = (pw as f64 - 60.0 - 20.0, ph as f64 - 45.0 - 30.0 - 20.0);
         let (dx, dy) = (x1 - x0 + 2.0 * pad, y1 - y0 + 2.0 * pad + band);
@@ -163,12 +164,12 @@ pub fn figure(laps: &[Lap], path: &Path) -> Result<(), String> {
             chart
                 .draw_series(LineSeries::new(
                     lap.odom.iter().copied(),
-                    RGBColor(230, 140, 40).stroke_width(2),
+                    ORANGE.stroke_width(2),
                 ))
                 .map_err(|e| e.to_string())?
                 .label("odometry")
                 .legend(|(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 18, y)], RGBColor(230, 140, 40))
+                    PathElement::new(vec![(x, y), (x + 18, y)], ORANGE.stroke_width(2))
                 });
         }
         chart
@@ -178,25 +179,29 @@ pub fn figure(laps: &[Lap], path: &Path) -> Result<(), String> {
             ))
             .map_err(|e| e.to_string())?
             .label("true path")
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLUE));
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLUE.stroke_width(2)));
         if !lap.ball.is_empty() {
             chart
                 .draw_series(LineSeries::new(
                     lap.ball.iter().copied(),
-                    RED.stroke_width(2),
+                    PURPLE.stroke_width(2),
                 ))
                 .map_err(|e| e.to_string())?
                 .label("ball")
-                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], RED));
+                .legend(|(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], PURPLE.stroke_width(2))
+                });
         }
-        for r in &w.route {
+        if !w.route.is_empty() {
             chart
-                .draw_series(std::iter::once(Cross::new(
-                    (r.x, r.y),
-                    5,
-                    GREEN.stroke_width(2),
-                )))
-                .map_err(|e| e.to_string())?;
+                .draw_series(
+                    w.route
+                        .iter()
+                        .map(|r| Cross::new((r.x, r.y), 5, GREEN.stroke_width(2))),
+                )
+                .map_err(|e| e.to_string())?
+                .label("lap checkpoints")
+                .legend(|(x, y)| Cross::new((x + 9, y), 4, GREEN.stroke_width(2)));
         }
         draw_legend(&mut chart, SeriesLabelPosition::UpperMiddle, 12, 0.85)?;
     }
