@@ -2,7 +2,7 @@
 //!
 //! - `cargo xtask reproduce [NAME…] [--quick] [--out DIR]` runs the paper's experiments (in
 //!   release) and writes their figures, `results.json` files and `REPORT.md` under
-//!   `docs/results/` (or DIR); `cargo xtask reproduce list` names them with their durations.
+//!   `docs/results/` (`out/reproduce-quick/` with `--quick`, or DIR); `cargo xtask reproduce list` names them with their durations.
 //! - `cargo xtask test [--no-python]` runs every cargo test, then the Python package's tests.
 //! - `cargo xtask bench [NAME…] [--quick]` runs benchmarks and writes `docs/bench/NAME.md`.
 //!
@@ -30,7 +30,7 @@ enum Command {
         /// Shorter runs (fewer seeds and episodes) for a quick check.
         #[arg(long)]
         quick: bool,
-        /// Where results go (default: docs/results/ of the workspace).
+        /// Where results go (default: docs/results/, or out/reproduce-quick/ with --quick).
         #[arg(long, value_name = "DIR")]
         out: Option<std::path::PathBuf>,
     },

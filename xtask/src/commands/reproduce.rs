@@ -1,6 +1,7 @@
 //! `cargo xtask reproduce [NAME…] [--quick] [--out DIR]`: runs experiments (xtask is built in
 //! release by the alias) and writes, per experiment, `DIR/NAME/` (figures, `results.json`,
-//! `report.md`), then `DIR/timings.json` and `DIR/REPORT.md`.
+//! `report.md`), then `DIR/timings.json` and `DIR/REPORT.md`. DIR defaults to `docs/results/`
+//! (the committed full run), or `out/reproduce-quick/` for `--quick`.
 //!
 //! Two runs write identical `results.json` files except for the wall-time keys (`wall_s*`,
 //! `us_per_*`, `*_ms`; some are keys the experiment issues ask for), which `timings.json` also
@@ -198,7 +199,8 @@ fn relink(section: &str, name: &str) -> String {
 }
 
 /// Runs the named experiments (all when `names` is empty; `list` lists them) into `out`
-/// (default `docs/results/`). Every selected experiment runs even if an earlier one fails; the
+/// (default `docs/results/`, or `out/reproduce-quick/` with `quick`, so that a quick check
+/// never replaces the committed full run). Every selected experiment runs even if an earlier one fails; the
 /// command then fails naming the ones that did.
 pub fn run(names: &[String], quick: bool, out: Option<PathBuf>) -> Result<(), String> {
     if names.iter().any(|n| n == "list") {
@@ -221,7 +223,14 @@ pub fn run(names: &[String], quick: bool, out: Option<PathBuf>) -> Result<(), St
             })
             .collect::<Result<_, _>>()?
     };
-    let dir = out.unwrap_or_else(|| root().join("docs/results"));
+    // A quick run never replaces the committed full run in docs/results/.
+    let dir = out.unwrap_or_else(|| {
+        root().join(if quick {
+            "out/reproduce-quick"
+        } else {
+            "docs/results"
+        })
+    });
     std::fs::create_dir_all(&dir).map_err(|e| format!("creating {}: {e}", dir.display()))?;
     let timings_path = dir.join("timings.json");
     let mut timings: serde_json::Map<String, serde_json::Value> =
@@ -412,7 +421,7 @@ fn glance(dir: &Path) -> String {
             "minimum_episode_time_s",
             1,
             " s",
-            "scripted player on the true state",
+            "mean time of a scripted player on the true state",
         ),
         (
             "soccer",

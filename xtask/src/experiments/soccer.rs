@@ -583,8 +583,8 @@ pub fn report(r: &Results, fig7: &str, fig8: &str) -> String {
             "first episode whose mean is below 200 s".to_string(),
         ),
         (
-            "minimum episode time".to_string(),
-            "60 s".to_string(),
+            "minimum episode time (ours: a scripted player's mean)".to_string(),
+            "60 s (the minimum)".to_string(),
             format!(
                 "{:.1} s (bound {:.1} s)",
                 r.minimum_time(),
