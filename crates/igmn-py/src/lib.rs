@@ -152,132 +152,6 @@ struct PyIgmn {
     net: Igmn,
 }
 
-#[allow(clippy::too_many_arguments)]
-fn build_config(
-    regions: Vec<Region>,
-    delta: Option<f64>,
-    eps_max: Option<f64>,
-    tau: Option<f64>,
-    beta: Option<f64>,
-    reconstruction: Option<&str>,
-    removal: Option<&str>,
-    rho: Option<f64>,
-    v_min: Option<f64>,
-    sp_min: Option<f64>,
-    update: Option<&str>,
-    posterior: Option<&str>,
-    after_create: Option<&str>,
-    pd_loss: Option<&str>,
-    raw_densities: bool,
-    engine: Option<&str>,
-    parallelism: Option<&str>,
-    refresh_every: Option<u32>,
-    variance_floor: Option<f64>,
-) -> PyResult<IgmnConfig> {
-    let mut c = IgmnConfig::new(regions);
-    if let Some(d) = delta {
-        c.delta = d;
-    }
-    let given = [eps_max.is_some(), tau.is_some(), beta.is_some()];
-    if given.iter().filter(|g| **g).count() > 1 {
-        return Err(bad(
-            "give at most one of eps_max, tau and beta (the novelty criterion)",
-        ));
-    }
-    if let Some(e) = eps_max {
-        c.novelty = Novelty::ErrorDriven { eps_max: e };
-    } else if let Some(t) = tau {
-        c.novelty = Novelty::Likelihood { tau: t };
-    } else if let Some(b) = beta {
-        c.novelty = Novelty::ChiSquare { beta: b };
-    }
-    c.reconstruction = choice(
-        reconstruction,
-        c.reconstruction,
-        &[
-            ("posterior-mean", Reconstruction::PosteriorMean),
-            ("recall-others", Reconstruction::RecallOthers),
-        ],
-        "reconstruction",
-    )?;
-    let default_rho = match c.removal {
-        Removal::Rate { rho } => rho,
-        _ => 0.01,
-    };
-    c.removal = match removal {
-        None if rho.is_none() => c.removal,
-        None | Some("rate") => Removal::Rate {
-            rho: rho.unwrap_or(default_rho),
-        },
-        Some("absolute") => Removal::Absolute,
-        Some("off") => Removal::Off,
-        Some(v) => {
-            return Err(bad(format!(
-                "removal must be one of rate, absolute, off, not {v:?}"
-            )));
-        }
-    };
-    c.v_min = v_min.or(c.v_min);
-    c.sp_min = sp_min.or(c.sp_min);
-    c.update_form = choice(
-        update,
-        c.update_form,
-        &[("exact", UpdateForm::Exact), ("paper", UpdateForm::Paper)],
-        "update",
-    )?;
-    c.posterior = choice(
-        posterior,
-        c.posterior,
-        &[
-            ("joint", PosteriorForm::Joint),
-            ("region-product", PosteriorForm::RegionProduct),
-        ],
-        "posterior",
-    )?;
-    c.after_create = choice(
-        after_create,
-        c.after_create,
-        &[
-            ("nothing", AfterCreate::Nothing),
-            ("update-all", AfterCreate::UpdateAll),
-        ],
-        "after_create",
-    )?;
-    c.pd_loss = choice(
-        pd_loss,
-        c.pd_loss,
-        &[
-            ("keep-previous", PdLoss::KeepPrevious),
-            ("silence", PdLoss::Silence),
-        ],
-        "pd_loss",
-    )?;
-    c.raw_densities = raw_densities;
-    c.engine = choice(
-        engine,
-        c.engine,
-        &[("fast", Engine::Fast), ("naive", Engine::Naive)],
-        "engine",
-    )?;
-    c.parallelism = choice(
-        parallelism,
-        c.parallelism,
-        &[
-            ("auto", Parallelism::Auto),
-            ("sequential", Parallelism::Sequential),
-            ("parallel", Parallelism::Parallel),
-        ],
-        "parallelism",
-    )?;
-    if let Some(r) = refresh_every {
-        c.refresh_every = r;
-    }
-    if let Some(f) = variance_floor {
-        c.variance_floor = f;
-    }
-    Ok(c)
-}
-
 impl PyIgmn {
     fn names(&self, regions: &[String]) -> PyResult<Vec<usize>> {
         regions
@@ -345,29 +219,109 @@ impl PyIgmn {
                 Ok(Region::new(name, lo, hi))
             })
             .collect::<PyResult<Vec<_>>>()?;
-        let cfg = build_config(
-            regions,
-            delta,
-            eps_max,
-            tau,
-            beta,
+        let mut c = IgmnConfig::new(regions);
+        if let Some(d) = delta {
+            c.delta = d;
+        }
+        let given = [eps_max.is_some(), tau.is_some(), beta.is_some()];
+        if given.iter().filter(|g| **g).count() > 1 {
+            return Err(bad(
+                "give at most one of eps_max, tau and beta (the novelty criterion)",
+            ));
+        }
+        if let Some(e) = eps_max {
+            c.novelty = Novelty::ErrorDriven { eps_max: e };
+        } else if let Some(t) = tau {
+            c.novelty = Novelty::Likelihood { tau: t };
+        } else if let Some(b) = beta {
+            c.novelty = Novelty::ChiSquare { beta: b };
+        }
+        c.reconstruction = choice(
             reconstruction,
-            removal,
-            rho,
-            v_min,
-            sp_min,
-            update,
-            posterior,
-            after_create,
-            pd_loss,
-            raw_densities,
-            engine,
-            parallelism,
-            refresh_every,
-            variance_floor,
+            c.reconstruction,
+            &[
+                ("posterior-mean", Reconstruction::PosteriorMean),
+                ("recall-others", Reconstruction::RecallOthers),
+            ],
+            "reconstruction",
         )?;
+        let default_rho = match c.removal {
+            Removal::Rate { rho } => rho,
+            _ => 0.01,
+        };
+        c.removal = match removal {
+            None if rho.is_none() => c.removal,
+            None | Some("rate") => Removal::Rate {
+                rho: rho.unwrap_or(default_rho),
+            },
+            Some("absolute") => Removal::Absolute,
+            Some("off") => Removal::Off,
+            Some(v) => {
+                return Err(bad(format!(
+                    "removal must be one of rate, absolute, off, not {v:?}"
+                )));
+            }
+        };
+        c.v_min = v_min.or(c.v_min);
+        c.sp_min = sp_min.or(c.sp_min);
+        c.update_form = choice(
+            update,
+            c.update_form,
+            &[("exact", UpdateForm::Exact), ("paper", UpdateForm::Paper)],
+            "update",
+        )?;
+        c.posterior = choice(
+            posterior,
+            c.posterior,
+            &[
+                ("joint", PosteriorForm::Joint),
+                ("region-product", PosteriorForm::RegionProduct),
+            ],
+            "posterior",
+        )?;
+        c.after_create = choice(
+            after_create,
+            c.after_create,
+            &[
+                ("nothing", AfterCreate::Nothing),
+                ("update-all", AfterCreate::UpdateAll),
+            ],
+            "after_create",
+        )?;
+        c.pd_loss = choice(
+            pd_loss,
+            c.pd_loss,
+            &[
+                ("keep-previous", PdLoss::KeepPrevious),
+                ("silence", PdLoss::Silence),
+            ],
+            "pd_loss",
+        )?;
+        c.raw_densities = raw_densities;
+        c.engine = choice(
+            engine,
+            c.engine,
+            &[("fast", Engine::Fast), ("naive", Engine::Naive)],
+            "engine",
+        )?;
+        c.parallelism = choice(
+            parallelism,
+            c.parallelism,
+            &[
+                ("auto", Parallelism::Auto),
+                ("sequential", Parallelism::Sequential),
+                ("parallel", Parallelism::Parallel),
+            ],
+            "parallelism",
+        )?;
+        if let Some(r) = refresh_every {
+            c.refresh_every = r;
+        }
+        if let Some(f) = variance_floor {
+            c.variance_floor = f;
+        }
         Ok(PyIgmn {
-            net: Igmn::new(cfg).map_err(err)?,
+            net: Igmn::new(c).map_err(err)?,
         })
     }
 
