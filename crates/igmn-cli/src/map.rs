@@ -101,7 +101,8 @@ pub fn map(a: &MapArgs) -> Result<String> {
     });
     let t = std::time::Instant::now();
     // The trajectory (one pose per mapped scan), the dead reckoning, and the map.
-    let (m, mapped, trajectory, odometry, slam) = if a.no_correct {
+    // Each mapping step's milliseconds, and what they cover.
+    let (m, mapped, trajectory, odometry, slam, (step_ms, step_what)) = if a.no_correct {
         let run = map_log(&log, cfg, &geom, |_| {
             if let Some(b) = &bar {
                 b.inc(1);
@@ -109,7 +110,9 @@ pub fn map(a: &MapArgs) -> Result<String> {
         })
         .map_err(|e| CliError::Usage(format!("{}: {e}", a.log)))?;
         let traj = run.mapper.trajectory().to_vec();
-        (run.mapper, run.mapped, traj.clone(), traj, None)
+        let ms = run.mapper.steps().iter().map(|s| s.seconds * 1e3).collect();
+        let steps = (ms, "alignment + merge");
+        (run.mapper, run.mapped, traj.clone(), traj, None, steps)
     } else {
         let run = slam_log(&log, &geom, &SlamConfig::default(), cfg)
             .map_err(|e| CliError::Usage(format!("{}: {e}", a.log)))?;
@@ -120,6 +123,10 @@ pub fn map(a: &MapArgs) -> Result<String> {
             traj,
             run.odometry,
             Some(run.localised),
+            (
+                run.step_ms.iter().map(|x| x.1).collect(),
+                "local learning + merge",
+            ),
         )
     };
     if let Some(b) = bar {
@@ -173,7 +180,7 @@ pub fn map(a: &MapArgs) -> Result<String> {
     }
     let cp = out.join("components.csv");
     std::fs::write(&cp, comps).map_err(|e| io(&cp, e))?;
-    let mut ms: Vec<f64> = m.steps().iter().map(|s| s.seconds * 1e3).collect();
+    let mut ms: Vec<f64> = step_ms;
     ms.sort_by(f64::total_cmp);
     let median = ms.get(ms.len() / 2).copied().unwrap_or(0.0);
     let max = ms.last().copied().unwrap_or(0.0);
@@ -213,7 +220,7 @@ pub fn map(a: &MapArgs) -> Result<String> {
     }
     let _ = writeln!(
         s,
-        "components: {}; mapping steps: {}; local learning + merge: median {median:.2} ms, max {max:.2} ms; total {secs:.1} s",
+        "components: {}; mapping steps: {}; {step_what}: median {median:.2} ms, max {max:.2} ms; total {secs:.1} s",
         m.global().len(),
         m.steps().len(),
     );

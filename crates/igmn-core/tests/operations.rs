@@ -553,3 +553,40 @@ fn prepared_recall_of_one_value_from_all_others_matches_recall() {
         }
     }
 }
+
+proptest! {
+    #![proptest_config(Config { cases: 24, rng_seed: RngSeed::Fixed(4_411), failure_persistence: None, ..Config::default() })]
+
+    /// Absorbing with a merge distance merges each incoming component into the nearest one
+    /// within it — the choice a search over every Bhattacharyya distance makes (absorb skips
+    /// pairs by a lower bound of the distance) — and inserts it otherwise.
+    #[test]
+    fn absorb_merges_into_the_nearest_within_the_distance(seed in any::<u64>(), d in 1usize..=4, t in 0.0f64..3.0) {
+        let s = random_stream(seed, d, 240, 4, true);
+        let cfg = IgmnConfig::classic(s.regions.clone()).delta(0.05).novelty(Novelty::ChiSquare { beta: 0.1 });
+        let base = learn_all(cfg.clone(), &s.rows[..120]);
+        let other = learn_all(cfg, &s.rows[120..]);
+        let mut here: Vec<igmn_core::Gaussian> = base.components().map(|c| c.gaussian()).collect();
+        for v in other.components() {
+            let g = v.gaussian();
+            let mut best: Option<(usize, f64)> = None;
+            for (j, h) in here.iter().enumerate() {
+                let dist = g.bhattacharyya(h).unwrap();
+                if dist <= t && best.is_none_or(|(_, b)| dist < b) {
+                    best = Some((j, dist));
+                }
+            }
+            match best {
+                Some((j, _)) => here[j] = here[j].merge(&g).unwrap(),
+                None => here.push(g),
+            }
+        }
+        let mut net = base.clone();
+        net.absorb(&other, Absorb::MergeWithin(t)).unwrap();
+        prop_assert_eq!(net.len(), here.len());
+        for (c, h) in net.components().zip(&here) {
+            prop_assert!(close(c.mean(), &h.mean, 1e-9), "{:?} vs {:?}", c.mean(), h.mean);
+            prop_assert!((c.sp() - h.weight).abs() <= 1e-9 * h.weight.max(1.0));
+        }
+    }
+}

@@ -133,13 +133,34 @@ impl Igmn {
         let mut ids = Vec::with_capacity(other.len());
         // Gaussians of the components, kept in step with `comps`.
         let mut here: Vec<Gaussian> = self.components().map(|v| v.gaussian()).collect();
+        // tr C of each, for a lower bound of the distance: the log-determinant term is ≥ 0 and
+        // ΔᵀC̄⁻¹Δ ≥ |Δ|²/tr C̄, so D_B ≥ |Δ|² / (4 (tr C₁ + tr C₂)). A pair whose bound exceeds
+        // the threshold or the best distance so far (by more than rounding) is not computed:
+        // the choice is the one the full search makes.
+        let trace = |g: &Gaussian| -> f64 {
+            let d = g.mean.len();
+            (0..d).map(|i| g.cov[i * d + i]).sum()
+        };
+        let mut traces: Vec<f64> = here.iter().map(trace).collect();
+        let beyond = |bound: f64, limit: f64| bound * (1.0 - 1e-9) - 1e-12 > limit;
         for v in other.components() {
             let g = v.gaussian();
+            let tg = trace(&g);
             let target = match how {
                 Absorb::Insert => None,
                 Absorb::MergeWithin(t) => {
                     let mut best: Option<(usize, f64)> = None;
                     for (j, h) in here.iter().enumerate() {
+                        let d2: f64 = g
+                            .mean
+                            .iter()
+                            .zip(&h.mean)
+                            .map(|(a, b)| (a - b) * (a - b))
+                            .sum();
+                        let bound = d2 / (4.0 * (tg + traces[j]));
+                        if beyond(bound, best.map_or(t, |(_, b)| b.min(t))) {
+                            continue;
+                        }
                         let dist = g.bhattacharyya(h)?;
                         if dist <= t && best.is_none_or(|(_, b)| dist < b) {
                             best = Some((j, dist));
@@ -155,6 +176,7 @@ impl Igmn {
                     let id = comps[j].id;
                     comps[j] =
                         Component::from_gaussian(id, &m.mean, &m.cov, m.weight, age, engine)?;
+                    traces[j] = trace(&m);
                     here[j] = m;
                     ids.push(id);
                 }
@@ -167,6 +189,7 @@ impl Igmn {
                         v.age(),
                         engine,
                     )?);
+                    traces.push(tg);
                     here.push(g);
                     ids.push(next_id);
                     next_id += 1;
