@@ -202,7 +202,7 @@ pub fn map(a: &MapArgs) -> Result<String> {
     if let Some(l) = &slam {
         let _ = writeln!(
             s,
-            "localisation: {} scans matched, {} kept the odometry increment (the gate refused the match); {} submaps, {} loop closures ({} candidates refused), {} links between near submaps, {} closures dropped as contradicted; matching median {:.2} ms per scan",
+            "localisation: {} scans matched, {} kept the odometry increment (the gate refused the match); {} submaps, {} loop closures ({} candidates refused), {} links between near submaps, {} closures dropped as contradicted; {}; matching median {:.2} ms per scan",
             l.accepted,
             l.rejected,
             l.anchors.len(),
@@ -210,6 +210,14 @@ pub fn map(a: &MapArgs) -> Result<String> {
             l.loops_refused,
             l.dense_links,
             l.closures_dropped,
+            match l.odometry_sigma {
+                Some((t, r)) => format!(
+                    "odometry links weighted by its agreement with the graph (σ {:.3} m, {:.2}° per submap)",
+                    t,
+                    r.to_degrees()
+                ),
+                None => "no odometry links".to_string(),
+            },
             l.median_scan_ms
         );
     } else {

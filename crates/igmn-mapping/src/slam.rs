@@ -86,6 +86,11 @@ pub struct SlamConfig {
     pub dense_passes: usize,
     /// After each dense pass, closures whose χ² exceeds this are dropped (the worst first).
     pub link_max_chi2: f64,
+    /// Odometry links: after the final pass, consecutive anchors are also linked by their
+    /// odometry increment, weighted by how well odometry agrees with the solved graph (the
+    /// robust spread of its residuals over all submaps), and the graph is solved again — an
+    /// odometry as good as the matching pulls the trajectory towards it, a poor one hardly.
+    pub odometry_links: bool,
 }
 
 impl Default for SlamConfig {
@@ -119,6 +124,7 @@ impl Default for SlamConfig {
             dense_max: 12,
             dense_passes: 2,
             link_max_chi2: 30.0,
+            odometry_links: true,
         }
     }
 }
@@ -740,6 +746,9 @@ pub struct Localised {
     pub dense_links: usize,
     /// Closures dropped afterwards because the others contradict them.
     pub closures_dropped: usize,
+    /// The odometry's σ per submap (m, rad) its links were weighted by, estimated from its
+    /// residuals against the solved graph (`None`: no odometry links).
+    pub odometry_sigma: Option<(f64, f64)>,
     /// The submap of every scan and each submap's anchor pose.
     pub submap_of: Vec<usize>,
     /// See `submap_of`.
@@ -918,6 +927,50 @@ pub fn localise(scans: &[ScanPoints], cfg: &SlamConfig) -> Localised {
             }
         }
     }
+    let mut odometry_sigma = None;
+    if cfg.odometry_links && anchors.len() > 2 {
+        // The scan of each anchor (the first of its submap).
+        let mut first = vec![usize::MAX; anchors.len()];
+        for (j, &s) in submap_of.iter().enumerate() {
+            first[s] = first[s].min(j);
+        }
+        let odo: Vec<Rigid> = (1..anchors.len())
+            .map(|k| {
+                scans[first[k - 1]]
+                    .odom
+                    .inverse()
+                    .compose(&scans[first[k]].odom)
+            })
+            .collect();
+        let (mut rt, mut rr): (Vec<f64>, Vec<f64>) = odo
+            .iter()
+            .enumerate()
+            .map(|(k, o)| {
+                let e = residual(&anchors[k], &anchors[k + 1], o);
+                (e[0] * e[0] + e[1] * e[1], e[2] * e[2])
+            })
+            .unzip();
+        rt.sort_by(f64::total_cmp);
+        rr.sort_by(f64::total_cmp);
+        // Medians of χ²₂ (2 ln 2) and of χ²₁ (0.455): σ per axis; floors of 1 mm, 0.1 mrad.
+        let st = (rt[rt.len() / 2] / (2.0 * std::f64::consts::LN_2))
+            .sqrt()
+            .max(1e-3);
+        let sr = (rr[rr.len() / 2] / 0.455).sqrt().max(1e-4);
+        if st.is_finite() && sr.is_finite() {
+            odometry_sigma = Some((st, sr));
+            for (k, o) in odo.into_iter().enumerate() {
+                links.push(Link {
+                    from: k,
+                    to: k + 1,
+                    rel: o,
+                    info: [1.0 / (st * st), 1.0 / (st * st), 1.0 / (sr * sr)],
+                    closure: false,
+                });
+            }
+            anchors = optimise(&anchors, &links, 30);
+        }
+    }
     for (j, p) in poses.iter_mut().enumerate() {
         *p = anchors[submap_of[j]].compose(&rel[j]);
     }
@@ -930,6 +983,7 @@ pub fn localise(scans: &[ScanPoints], cfg: &SlamConfig) -> Localised {
         loops_refused,
         dense_links,
         closures_dropped: dropped,
+        odometry_sigma,
         submap_of,
         anchors,
         links,

@@ -157,6 +157,9 @@ fn a_drifting_loop_closes_and_comes_back_within_20_cm() {
         odo_err.mean_m,
         out.loop_closures
     );
+    // The drifting odometry disagrees with the solved graph: its links are weighted weakly.
+    let (st, _) = out.odometry_sigma.expect("odometry links");
+    assert!(st > 0.02, "odometry σ {st:.4} m per submap");
 }
 
 #[test]
@@ -166,6 +169,12 @@ fn perfect_odometry_comes_back_within_5_cm() {
     let out = localise(&scans_of(&walls, &truth, &truth), &SlamConfig::default());
     let e = ate(&poses(&out.poses), &poses(&truth));
     assert!(e.mean_m < 0.05 && e.spread_m < 0.15, "{e:?}");
+    // Perfect odometry agrees with the graph to the matching's own error: strong links.
+    let (st, sr) = out.odometry_sigma.expect("odometry links");
+    assert!(
+        st < 0.02 && sr < 0.01,
+        "odometry σ {st:.4} m, {sr:.4} rad per submap"
+    );
 }
 
 #[test]
