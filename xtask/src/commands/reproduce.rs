@@ -327,205 +327,458 @@ pub fn run(names: &[String], quick: bool, out: Option<PathBuf>) -> Result<(), St
     }
 }
 
-/// The value at a `/`-separated path of a JSON document (`a/b`; keys may contain dots).
+/// The value at a `/`-separated path of a JSON document (`a/b`, `variants/0/c`; keys may
+/// contain dots; a number indexes an array).
 fn at<'a>(v: &'a serde_json::Value, path: &str) -> Option<&'a serde_json::Value> {
-    path.split('/').try_fold(v, |v, k| v.get(k))
+    path.split('/')
+        .try_fold(v, |v, k| match (v, k.parse::<usize>()) {
+            (serde_json::Value::Array(a), Ok(i)) => a.get(i),
+            _ => v.get(k),
+        })
 }
 
-/// "Every number the paper states", in one table, read from the results.json files present.
-fn glance(dir: &Path) -> String {
+/// How a number of ours stands against the paper's.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Verdict {
+    /// Within the row's stated tolerance of the paper's.
+    Reproduced,
+    /// Outside it.
+    NotReproduced,
+    /// Not like for like (other hardware, a calibrated quantity, a different agent).
+    NotComparable,
+}
+
+impl Verdict {
+    fn text(self) -> &'static str {
+        match self {
+            Verdict::Reproduced => "reproduced",
+            Verdict::NotReproduced => "**not reproduced**",
+            Verdict::NotComparable => "not comparable",
+        }
+    }
+}
+
+/// One row of the glance table.
+struct Glance {
+    exp: &'static str,
+    /// The paper's section and figure.
+    source: &'static str,
+    what: String,
+    paper: &'static str,
+    ours: String,
+    verdict: Verdict,
+    /// The tolerance, or why it is not comparable.
+    note: String,
+}
+
+/// The glance table's rows, read from the results.json files present in `dir`.
+fn glance_rows(dir: &Path) -> Vec<Glance> {
     let read = |name: &str| -> Option<serde_json::Value> {
         let text = std::fs::read_to_string(dir.join(name).join("results.json")).ok()?;
         serde_json::from_str(&text).ok()
     };
-    let num = |v: Option<&serde_json::Value>, digits: usize| -> String {
-        match v {
-            Some(serde_json::Value::Number(n)) => match n.as_f64() {
-                Some(x) if x.fract() == 0.0 && digits == 0 => format!("{x:.0}"),
-                Some(x) => format!("{x:.digits$}"),
-                None => n.to_string(),
-            },
-            Some(serde_json::Value::Null) | None => "—".into(),
-            Some(other) => other.to_string(),
+    let f = |v: &serde_json::Value, path: &str| at(v, path).and_then(|x| x.as_f64());
+    let within2 = |x: f64, paper: f64| {
+        if x >= paper / 2.0 && x <= paper * 2.0 {
+            Verdict::Reproduced
+        } else {
+            Verdict::NotReproduced
         }
     };
-    // (experiment, what, paper, results.json path, digits, unit, note)
-    let rows: &[(&str, &str, &str, &str, usize, &str, &str)] = &[
-        (
-            "concepts",
-            "concepts, world (a)",
-            "4",
-            "world_a/concepts",
-            0,
-            "",
-            "components alive; see the concepts section",
-        ),
-        (
-            "concepts",
-            "concepts, world (b)",
-            "7",
-            "world_b/concepts",
-            0,
-            "",
-            "",
-        ),
-        (
-            "pendulum",
-            "IGMN units added (mean per run)",
-            "109.41",
-            "igmn/units_mean",
-            1,
-            "",
-            "the paper's continuous agent",
-        ),
-        (
-            "pendulum",
-            "first episode with mean t_up > 10 s, IGMN",
-            "early (Fig. 6a)",
-            "igmn/episodes_to_10s",
-            0,
-            "",
-            "— : never",
-        ),
-        (
-            "soccer",
-            "ball–goal distance, last 100 episodes",
-            "≈ 0.6 m",
-            "last100/final_distance_m",
-            2,
-            " m",
-            "mean over runs",
-        ),
-        (
-            "soccer",
-            "time to goal, last 100 episodes",
-            "≈ 65 s",
-            "last100/time_to_goal_s",
-            1,
-            " s",
-            "t_max = 300 s on failure",
-        ),
-        (
-            "soccer",
-            "goals, last 100 episodes (fraction)",
-            "\"great part\"",
-            "last100/goal_fraction",
-            3,
-            "",
-            "",
-        ),
-        (
-            "soccer",
-            "distance strongly reduced from episode",
-            "100",
-            "landmarks/distance_below_half_of_first50_episode",
-            0,
-            "",
-            "below half the first-50 mean; — : never",
-        ),
-        (
-            "soccer",
-            "time below 200 s from episode",
-            "80–200",
-            "landmarks/time_below_200s_episode",
-            0,
-            "",
-            "— : never",
-        ),
-        (
-            "soccer",
-            "minimum episode time",
-            "60 s",
-            "minimum_episode_time_s",
-            1,
-            " s",
-            "mean time of a scripted player on the true state",
-        ),
-        (
-            "soccer",
-            "units added (mean per run)",
-            "138.32",
-            "units_mean",
-            1,
-            "",
-            "our δ and novelty test, not the paper's",
-        ),
-        (
-            "soccer",
-            "wall time per run (the paper's: 1000 episodes)",
-            "≈ 9,000 s",
-            "wall_s_per_run",
-            0,
-            " s",
-            "episodes per run: soccer/results.json",
-        ),
-        (
-            "mapping",
-            "components, simulated laser, ε_max 0.1",
-            "9",
-            "sim_laser/components",
-            0,
-            "",
-            "",
-        ),
-        (
-            "mapping",
-            "components, simulated laser, ε_max 0.01",
-            "76",
-            "sim_laser_fine/components",
-            0,
-            "",
-            "",
-        ),
-        (
-            "mapping",
-            "components, simulated sonar",
-            "no count",
-            "sim_sonar/components",
-            0,
-            "",
-            "",
-        ),
-    ];
-    let mut out = String::from(
-        "## The paper's numbers at a glance\n\nRead from the `results.json` files below; each \
-         section explains its differences and names the command that produced it (a `--quick` \
-         run has fewer seeds, episodes and laps, so its \"last 100\" may be fewer).\n\n| experiment | number | paper | ours | note |\n\
-         |---|---|---:|---:|---|\n",
-    );
-    let mut any = false;
-    for (exp, what, paper, path, digits, unit, note) in rows {
-        let Some(v) = read(exp) else { continue };
-        any = true;
-        let ours = num(at(&v, path), *digits);
-        let unit = if ours == "—" { "" } else { unit };
-        out.push_str(&format!(
-            "| {exp} | {what} | {paper} | {ours}{unit} | {note} |\n"
-        ));
-    }
-    if let Some(v) = read("mapping") {
-        let slow = at(&v, "match_merge_ms")
-            .and_then(|m| m.as_array())
-            .map(|steps| {
-                let mut ms: Vec<f64> = steps
-                    .iter()
-                    .filter(|s| s.get("components").and_then(|c| c.as_f64()) > Some(500.0))
-                    .filter_map(|s| s.get("ms").and_then(|x| x.as_f64()))
-                    .collect();
-                ms.sort_by(f64::total_cmp);
-                ms.get(ms.len() / 2).copied()
+    let show = |x: Option<f64>, digits: usize, unit: &str| {
+        x.map_or("—".to_string(), |x| format!("{x:.digits$}{unit}"))
+    };
+    let mut rows = Vec::new();
+    if let Some(v) = read("concepts") {
+        for (key, paper, pn, fig) in [
+            ("world_a", "4", 4.0, "Concepts, Fig. 3"),
+            ("world_b", "7", 7.0, "Concepts, Fig. 4"),
+        ] {
+            let x = f(&v, &format!("{key}/concepts"));
+            rows.push(Glance {
+                exp: "concepts",
+                source: fig,
+                what: format!("concepts, world ({})", &key[6..]),
+                paper,
+                ours: show(x, 0, ""),
+                verdict: x.map_or(Verdict::NotReproduced, |x| within2(x, pn)),
+                note: "components alive after one lap; within a factor 2".into(),
             });
-        if let Some(Some(median)) = slow {
-            out.push_str(&format!(
-                "| mapping | a mapping step with > 500 units (median) | < 30 ms | {median:.1} ms | Intel log, match + merge |\n"
-            ));
         }
     }
-    if !any {
+    if let Some(v) = read("pendulum") {
+        // The paper's agent is variants[0]; the headline agent is ours.
+        let paper_agent = at(&v, "variants/0");
+        let units = paper_agent
+            .and_then(|a| a.get("units_mean"))
+            .and_then(|x| x.as_f64());
+        rows.push(Glance {
+            exp: "pendulum",
+            source: "RL, pendulum, text",
+            what: "units added (mean per run), the paper's agent (eq. 5)".into(),
+            paper: "109.41",
+            ours: show(units, 1, ""),
+            verdict: units.map_or(Verdict::NotReproduced, |x| within2(x, 109.41)),
+            note: format!(
+                "within a factor 2; {} seeds",
+                paper_agent
+                    .and_then(|a| a.get("seeds"))
+                    .and_then(|x| x.as_u64())
+                    .unwrap_or(0)
+            ),
+        });
+        let last = paper_agent
+            .and_then(|a| a.get("t_up_last10"))
+            .and_then(|x| x.as_f64());
+        rows.push(Glance {
+            exp: "pendulum",
+            source: "RL, pendulum, Fig. 6a",
+            what: "the paper's agent swings up and holds: t_up, last 10 of 100 episodes".into(),
+            paper: "rises to ≈ 10 s and more",
+            ours: show(last, 2, " s"),
+            verdict: match last {
+                Some(x) if x >= 5.0 => Verdict::Reproduced,
+                _ => Verdict::NotReproduced,
+            },
+            note: "reproduced if ≥ 5 s (half the paper's level)".into(),
+        });
+        let ahead = at(&v, "first20/igmn_ahead_intervals_apart").and_then(|x| x.as_bool());
+        let (im, dm) = (f(&v, "first20/igmn_mean"), f(&v, "first20/doya_mean"));
+        let variant = at(&v, "igmn/variant")
+            .and_then(|x| x.as_str())
+            .unwrap_or("ours")
+            .to_string();
+        rows.push(Glance {
+            exp: "pendulum",
+            source: "RL, pendulum, Fig. 6",
+            what: "IGMN ahead of Doya's actor-critic over the first 20 episodes".into(),
+            paper: "yes",
+            ours: format!(
+                "{} (t_up {} vs {})",
+                match ahead {
+                    Some(true) => "yes",
+                    Some(false) => "no",
+                    None => "—",
+                },
+                show(im, 2, " s"),
+                show(dm, 2, " s")
+            ),
+            verdict: Verdict::NotComparable,
+            note: format!(
+                "with our agent ({variant}), not the paper's eq. 5 agent, which does not learn; \
+                 95 % intervals apart"
+            ),
+        });
+    }
+    if let Some(v) = read("soccer") {
+        let k = f(&v, "last100/episodes").unwrap_or(100.0);
+        let d = f(&v, "last100/final_distance_m");
+        rows.push(Glance {
+            exp: "soccer",
+            source: "RL, soccer, Fig. 7a",
+            what: format!("ball–goal distance, last {k:.0} episodes"),
+            paper: "≈ 0.6 m (after episode 750)",
+            ours: show(d, 2, " m"),
+            verdict: d.map_or(Verdict::NotReproduced, |x| within2(x, 0.6)),
+            note: "within a factor 2".into(),
+        });
+        let t = f(&v, "last100/time_to_goal_s");
+        rows.push(Glance {
+            exp: "soccer",
+            source: "RL, soccer, Fig. 7b",
+            what: format!("time to goal, last {k:.0} episodes"),
+            paper: "≈ 65 s (after episode 600)",
+            ours: show(t, 1, " s"),
+            verdict: t.map_or(Verdict::NotReproduced, |x| within2(x, 65.0)),
+            note: "within a factor 2; t_max = 300 s on failure".into(),
+        });
+        let g = f(&v, "last100/goal_fraction");
+        rows.push(Glance {
+            exp: "soccer",
+            source: "RL, soccer, text",
+            what: format!("goals, last {k:.0} episodes (fraction)"),
+            paper: "\"great part of the episodes\"",
+            ours: show(g, 3, ""),
+            verdict: match g {
+                Some(x) if x >= 0.5 => Verdict::Reproduced,
+                _ => Verdict::NotReproduced,
+            },
+            note: "reproduced if ≥ 0.5".into(),
+        });
+        for (key, what, paper) in [
+            (
+                "landmarks/distance_below_half_of_first50_episode",
+                "distance strongly reduced from episode",
+                "100",
+            ),
+            (
+                "landmarks/time_below_200s_episode",
+                "time below 200 s from episode",
+                "80–200",
+            ),
+        ] {
+            let e = f(&v, key);
+            rows.push(Glance {
+                exp: "soccer",
+                source: "RL, soccer, Fig. 7",
+                what: what.into(),
+                paper,
+                ours: show(e, 0, ""),
+                verdict: match e {
+                    Some(x) if x <= 400.0 => Verdict::Reproduced,
+                    _ => Verdict::NotReproduced,
+                },
+                note: "reproduced if by episode 400; — : never".into(),
+            });
+        }
+        let units = at(&v, "variants/0/units_mean").and_then(|x| x.as_f64());
+        rows.push(Glance {
+            exp: "soccer",
+            source: "RL, soccer, text",
+            what: "units added (mean per run), the paper's agent (eq. 5)".into(),
+            paper: "138.32 (1000 episodes)",
+            ours: format!(
+                "{} in {} episodes",
+                show(units, 1, ""),
+                show(
+                    at(&v, "variants/0/episodes").and_then(|x| x.as_f64()),
+                    0,
+                    ""
+                )
+            ),
+            verdict: units.map_or(Verdict::NotReproduced, |x| within2(x, 138.32)),
+            note: "within a factor 2 (already past it in fewer episodes)".into(),
+        });
+        rows.push(Glance {
+            exp: "soccer",
+            source: "RL, soccer, Fig. 7b",
+            what: "minimum episode time".into(),
+            paper: "60 s",
+            ours: show(f(&v, "minimum_episode_time_s"), 1, " s"),
+            verdict: Verdict::NotComparable,
+            note: "we set the wheel-speed limit so that a scripted player on the true state \
+                   needs about 60 s: a calibration, not a result"
+                .into(),
+        });
+        rows.push(Glance {
+            exp: "soccer",
+            source: "RL, soccer, text",
+            what: "wall time per 1000-episode run".into(),
+            paper: "≈ 9,000 s",
+            ours: show(f(&v, "wall_s_per_run"), 0, " s"),
+            verdict: Verdict::NotComparable,
+            note: "other hardware; the paper's ODE physics against our kinematic 2-D field".into(),
+        });
+    }
+    if let Some(v) = read("mapping") {
+        for (key, what, paper, pn, fig) in [
+            (
+                "sim_laser/components",
+                "components, simulated laser, ε_max 0.1",
+                "9",
+                9.0,
+                "Mapping, Fig. 11",
+            ),
+            (
+                "sim_laser_fine/components",
+                "components, simulated laser, ε_max 0.01",
+                "76",
+                76.0,
+                "Mapping, Fig. 13",
+            ),
+        ] {
+            let x = f(&v, key);
+            rows.push(Glance {
+                exp: "mapping",
+                source: fig,
+                what: what.into(),
+                paper,
+                ours: show(x, 0, ""),
+                verdict: x.map_or(Verdict::NotReproduced, |x| within2(x, pn)),
+                note: "within a factor 2; our simulated corridors, not the paper's building".into(),
+            });
+        }
+        let intel = at(&v, "logs").and_then(|l| l.as_array()).and_then(|l| {
+            l.iter()
+                .find(|x| x.get("name").and_then(|n| n.as_str()) == Some("intel"))
+        });
+        if let Some(ms) = intel
+            .and_then(|l| l.get("step_ms_over_500_components"))
+            .and_then(|x| x.as_f64())
+        {
+            rows.push(Glance {
+                exp: "mapping",
+                source: "Mapping, text",
+                what: "a mapping step with > 500 components (median)".into(),
+                paper: "< 30 ms",
+                ours: format!("{ms:.1} ms"),
+                verdict: Verdict::NotComparable,
+                note: "other hardware; Intel log, local learning of 10 scans + merge".into(),
+            });
+        }
+    }
+    rows
+}
+
+/// The five-line outcome and the glance table (empty when no results are present).
+fn glance(dir: &Path) -> String {
+    let rows = glance_rows(dir);
+    if rows.is_empty() {
         return String::new();
+    }
+    let list = |v: Verdict| -> Vec<String> {
+        rows.iter()
+            .filter(|r| r.verdict == v)
+            .map(|r| format!("{} ({})", r.what, r.exp))
+            .collect()
+    };
+    let (yes, no, nc) = (
+        list(Verdict::Reproduced),
+        list(Verdict::NotReproduced),
+        list(Verdict::NotComparable),
+    );
+    let mut out = String::from("## Outcome\n\n");
+    out.push_str(&format!(
+        "- **Reproduced** ({} of {} comparable numbers): {}.\n",
+        yes.len(),
+        yes.len() + no.len(),
+        if yes.is_empty() {
+            "none".to_string()
+        } else {
+            yes.join("; ")
+        }
+    ));
+    out.push_str(&format!(
+        "- **Not reproduced** ({}): {}.\n",
+        no.len(),
+        if no.is_empty() {
+            "none".to_string()
+        } else {
+            no.join("; ")
+        }
+    ));
+    out.push_str(&format!(
+        "- **Not comparable** ({}): {} — why in the table.\n",
+        nc.len(),
+        if nc.is_empty() {
+            "none".to_string()
+        } else {
+            nc.join("; ")
+        }
+    ));
+    out.push_str(&beyond(dir));
+    out.push_str(&run_line(dir));
+    out.push_str(
+        "\n## The paper's numbers at a glance\n\nRead from the `results.json` files below; each \
+         section explains its differences. A verdict compares like with like within the stated \
+         tolerance; rows that are not like for like say why.\n\n\
+         | experiment | paper's section, figure | number | paper | ours | verdict | tolerance or why |\n\
+         |---|---|---|---:|---:|---|---|\n",
+    );
+    for r in &rows {
+        out.push_str(&format!(
+            "| {} | {} | {} | {} | {} | {} | {} |\n",
+            r.exp,
+            r.source,
+            r.what,
+            r.paper,
+            r.ours,
+            r.verdict.text(),
+            r.note
+        ));
     }
     out.push('\n');
     out
+}
+
+/// The outcome's line on what we do beyond the paper, from the results present.
+fn beyond(dir: &Path) -> String {
+    let read = |name: &str| -> Option<serde_json::Value> {
+        let text = std::fs::read_to_string(dir.join(name).join("results.json")).ok()?;
+        serde_json::from_str(&text).ok()
+    };
+    let mut parts = Vec::new();
+    if let Some(v) = read("pendulum")
+        && let (Some(i), Some(d)) = (
+            at(&v, "igmn/t_up_last10").and_then(|x| x.as_f64()),
+            at(&v, "doya/t_up_last10").and_then(|x| x.as_f64()),
+        )
+    {
+        parts.push(format!(
+            "our IGMN agent learns the swing-up (t_up {i:.1} s over the last 10 of {} \
+             episodes; Doya's actor-critic {d:.1} s)",
+            at(&v, "episodes").and_then(|x| x.as_u64()).unwrap_or(0)
+        ));
+    }
+    if let Some(v) = read("mapping")
+        && let Some(logs) = at(&v, "logs").and_then(|l| l.as_array())
+    {
+        let real: Vec<&serde_json::Value> = logs
+            .iter()
+            .filter(|l| {
+                !l.get("name")
+                    .and_then(|n| n.as_str())
+                    .unwrap_or("")
+                    .contains("good")
+            })
+            .collect();
+        let better = real
+            .iter()
+            .filter(|l| {
+                match (
+                    at(l, "ate_m/corrected").and_then(|x| x.as_f64()),
+                    at(l, "ate_m/odometry").and_then(|x| x.as_f64()),
+                ) {
+                    (Some(c), Some(o)) => c < o,
+                    _ => false,
+                }
+            })
+            .count();
+        let worst = real
+            .iter()
+            .filter_map(|l| at(l, "ate_m/corrected").and_then(|x| x.as_f64()))
+            .fold(f64::NAN, f64::max);
+        parts.push(format!(
+            "`igmn map` localises {} real CARMEN logs with loop closure (first-pose ATE below \
+             odometry's on {better}; worst {worst:.2} m)",
+            real.len()
+        ));
+    }
+    if parts.is_empty() {
+        String::new()
+    } else {
+        format!("- **Beyond the paper**: {}.\n", parts.join("; "))
+    }
+}
+
+/// The outcome's line on the run itself: full or quick, and its wall time.
+fn run_line(dir: &Path) -> String {
+    let Some(t) = std::fs::read_to_string(dir.join("timings.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+    else {
+        return String::new();
+    };
+    let Some(m) = t.as_object() else {
+        return String::new();
+    };
+    let quick = m
+        .values()
+        .any(|e| e.get("quick").and_then(|q| q.as_bool()) == Some(true));
+    let total: f64 = m
+        .values()
+        .filter_map(|e| e.get("wall_s").and_then(|w| w.as_f64()))
+        .sum();
+    format!(
+        "- **This run**: {} of `cargo xtask reproduce`, {:.0} min of experiments on this \
+         2-core machine (each one's share in `timings.json`).\n",
+        if quick {
+            "a `--quick` run (fewer seeds, episodes and laps: not the reproduction's numbers)"
+        } else {
+            "one full run"
+        },
+        total / 60.0
+    )
 }
 
 /// `true` for a results.json key that holds a wall time (these alone differ between two runs).
@@ -577,14 +830,59 @@ fn assemble(dir: &Path) -> Result<String, String> {
         let Ok(section) = std::fs::read_to_string(dir.join(e.name).join("report.md")) else {
             continue;
         };
-        let _ = writeln!(report, "## {}\n\n{}\n", e.name, relink(&section, e.name));
+        let quick = section.starts_with(&format!(
+            "<!-- generated by `cargo xtask reproduce {} --quick` -->",
+            e.name
+        ));
+        let banner = if quick {
+            "**A `--quick` run**: fewer seeds, episodes and laps than the full run; its numbers \
+             are not the reproduction's.\n\n"
+        } else {
+            ""
+        };
+        let _ = writeln!(
+            report,
+            "## {}\n\n{banner}{}\n",
+            e.name,
+            relink(&section, e.name)
+        );
     }
     Ok(report)
 }
 
 #[cfg(test)]
 mod tests {
-    use super::{collect_timings, relink};
+    use super::{Verdict, at, collect_timings, glance, glance_rows, relink};
+
+    #[test]
+    fn verdicts_follow_the_tolerance_and_paths_index_arrays() {
+        let dir = std::env::temp_dir().join(format!("igmn-glance-{}", std::process::id()));
+        std::fs::create_dir_all(dir.join("concepts")).unwrap();
+        std::fs::write(
+            dir.join("concepts/results.json"),
+            r#"{"world_a": {"concepts": 7}, "world_b": {"concepts": 40}}"#,
+        )
+        .unwrap();
+        std::fs::write(
+            dir.join("timings.json"),
+            r#"{"concepts": {"wall_s": 120.0, "quick": true}}"#,
+        )
+        .unwrap();
+        let rows = glance_rows(&dir);
+        let v: Vec<Verdict> = rows.iter().map(|r| r.verdict).collect();
+        // 7 is within a factor 2 of 4; 40 is not within a factor 2 of 7.
+        assert_eq!(v, [Verdict::Reproduced, Verdict::NotReproduced]);
+        let text = glance(&dir);
+        assert!(text.contains("**Reproduced** (1 of 2"), "{text}");
+        assert!(text.contains("a `--quick` run"), "{text}");
+        std::fs::remove_dir_all(&dir).unwrap();
+        let j = serde_json::json!({ "variants": [{ "units_mean": 3.5 }] });
+        assert_eq!(
+            at(&j, "variants/0/units_mean").and_then(|x| x.as_f64()),
+            Some(3.5)
+        );
+        assert!(at(&j, "variants/1/units_mean").is_none());
+    }
 
     #[test]
     fn timings_are_collected_by_key_name_at_any_depth() {

@@ -8,7 +8,7 @@ use std::time::Instant;
 use igmn_core::{Igmn, IgmnConfig, Region};
 use plotters::prelude::*;
 
-use super::plot::palette::{BLUE, LIGHT_GREY, ORANGE};
+use super::plot::palette::{BLUE, ORANGE};
 use super::plot::{draw_legend, ellipse, init_fonts};
 
 /// Order in which the samples are presented.
@@ -49,6 +49,9 @@ impl Default for Settings {
 pub struct Run {
     /// Sample order.
     pub order: Order,
+    /// The removal rule: the library's rate rule (`false`) or the public code's absolute
+    /// rule (`true`).
+    pub absolute: bool,
     /// (x, y) learned.
     pub samples: Vec<(f64, f64)>,
     /// (x, recalled y, its standard deviation).
@@ -65,15 +68,17 @@ pub struct Run {
     pub us_per_sample: f64,
 }
 
-/// Runs both orders.
+/// Runs both orders with the library's removal rule, then both with the public code's
+/// absolute rule.
 pub fn run(s: &Settings) -> Result<Vec<Run>, String> {
-    [Order::Sweep, Order::Shuffled]
+    [false, true]
         .into_iter()
-        .map(|order| run_one(s, order).map_err(|e| e.to_string()))
+        .flat_map(|absolute| [Order::Sweep, Order::Shuffled].map(|o| (o, absolute)))
+        .map(|(order, absolute)| run_one(s, order, absolute).map_err(|e| e.to_string()))
         .collect()
 }
 
-fn run_one(s: &Settings, order: Order) -> Result<Run, igmn_core::IgmnError> {
+fn run_one(s: &Settings, order: Order, absolute: bool) -> Result<Run, igmn_core::IgmnError> {
     let pi = std::f64::consts::PI;
     let cfg = IgmnConfig::classic(vec![
         Region::uniform("x", 1, -pi, pi),
@@ -81,6 +86,11 @@ fn run_one(s: &Settings, order: Order) -> Result<Run, igmn_core::IgmnError> {
     ])
     .delta(s.delta)
     .novelty(igmn_core::Novelty::ErrorDriven { eps_max: s.eps_max });
+    let cfg = if absolute {
+        cfg.removal(igmn_core::Removal::Absolute)
+    } else {
+        cfg
+    };
     let mut net = Igmn::new(cfg)?;
     let n = s.samples;
     let samples: Vec<(f64, f64)> = (0..n)
@@ -116,6 +126,7 @@ fn run_one(s: &Settings, order: Order) -> Result<Run, igmn_core::IgmnError> {
         .collect();
     Ok(Run {
         order,
+        absolute,
         samples,
         recall,
         components,
@@ -126,14 +137,16 @@ fn run_one(s: &Settings, order: Order) -> Result<Run, igmn_core::IgmnError> {
     })
 }
 
-/// Draws both runs side by side: samples, sin x, recall ± 2σ, component ellipses (2σ).
+/// Draws both orders (the library's removal rule) side by side: samples, sin x, recall ± 2σ,
+/// component ellipses (2σ).
 pub fn figure(runs: &[Run], path: &Path) -> Result<(), String> {
     init_fonts()?;
+    let runs: Vec<&Run> = runs.iter().filter(|r| !r.absolute).collect();
     let root = BitMapBackend::new(path, (1400, 560)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| e.to_string())?;
     let panels = root.split_evenly((1, runs.len()));
     let pi = std::f64::consts::PI;
-    for (area, r) in panels.iter().zip(runs) {
+    for (area, r) in panels.iter().zip(runs.iter().copied()) {
         let title = format!(
             "{:?} order: {} components; RMSE of the recall against sin x {:.3}",
             r.order,
@@ -167,16 +180,6 @@ pub fn figure(runs: &[Run], path: &Path) -> Result<(), String> {
                 Rectangle::new([(x, y - 5), (x + 18, y + 5)], BLUE.mix(0.18).filled())
             });
         chart
-            .draw_series(
-                r.samples
-                    .iter()
-                    .step_by(4)
-                    .map(|&(x, y)| Circle::new((x, y), 1, LIGHT_GREY.filled())),
-            )
-            .map_err(|e| e.to_string())?
-            .label("training samples (every 4th)")
-            .legend(|(x, y)| Circle::new((x + 9, y), 2, LIGHT_GREY.filled()));
-        chart
             .draw_series(LineSeries::new(
                 (0..=200).map(|i| {
                     let x = -pi + 2.0 * pi * i as f64 / 200.0;
@@ -195,7 +198,7 @@ pub fn figure(runs: &[Run], path: &Path) -> Result<(), String> {
             .map_err(|e| e.to_string())?
             .label("recalled y")
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLUE.stroke_width(2)));
-        // Ellipses last, on top of everything.
+        // Ellipses over the curves.
         for (i, (m, c)) in r.components.iter().enumerate() {
             let s = chart
                 .draw_series(std::iter::once(PathElement::new(
@@ -209,6 +212,17 @@ pub fn figure(runs: &[Run], path: &Path) -> Result<(), String> {
                 });
             }
         }
+        // The samples on top, so that they stay visible over the curves and the ellipses.
+        chart
+            .draw_series(
+                r.samples
+                    .iter()
+                    .step_by(8)
+                    .map(|&(x, y)| Circle::new((x, y), 2, BLACK.mix(0.55).filled())),
+            )
+            .map_err(|e| e.to_string())?
+            .label("training samples (every 8th)")
+            .legend(|(x, y)| Circle::new((x + 9, y), 2, BLACK.mix(0.55).filled()));
         // The y range leaves a band above the curve for the legend.
         draw_legend(&mut chart, SeriesLabelPosition::UpperLeft, 14, 0.9)?;
     }
@@ -224,6 +238,7 @@ pub fn results_json(s: &Settings, runs: &[Run]) -> serde_json::Value {
         "grid": s.grid,
         "runs": runs.iter().map(|r| serde_json::json!({
             "order": format!("{:?}", r.order),
+            "removal": if r.absolute { "absolute (the public code's)" } else { "rate (the library's)" },
             "components": r.components.len(),
             "created": r.created,
             "removed": r.removed,
@@ -234,16 +249,27 @@ pub fn results_json(s: &Settings, runs: &[Run]) -> serde_json::Value {
 
 /// Report section for the runs.
 pub fn report(runs: &[Run], figure: &str) -> String {
+    let rule = |r: &Run| {
+        if r.absolute {
+            "absolute (public code)"
+        } else {
+            "rate (library)"
+        }
+    };
     let mut s = String::from(
         "One pass over 2,000 samples of y = sin x, δ = 0.01, ε_max = 0.1 (the paper's values), \
          error-driven novelty with the posterior-mean reconstruction; recall of y from x on a \
-         grid of 400 points.\n\n| order | components | created | removed | recall RMSE | µs / sample |\n\
-         |---|---:|---:|---:|---:|---:|\n",
+         grid of 400 points. Each order runs with the library's removal rule (a component that \
+         holds less than 1 % of the evidence of the vectors since its creation is removed, after \
+         2D of them) and with the public code's absolute rule (sp < D + 1 after 2D updates).\n\n\
+         | order | removal | components | created | removed | recall RMSE | µs / sample |\n\
+         |---|---|---:|---:|---:|---:|---:|\n",
     );
     for r in runs {
         s.push_str(&format!(
-            "| {:?} | {} | {} | {} | {:.4} | {:.2} |\n",
+            "| {:?} | {} | {} | {} | {} | {:.4} | {:.2} |\n",
             r.order,
+            rule(r),
             r.components.len(),
             r.created,
             r.removed,
@@ -252,17 +278,31 @@ pub fn report(runs: &[Run], figure: &str) -> String {
         ));
     }
     s.push_str(&format!(
-        "\n![core-sine]({figure})\n\nThe removal rule is the library's default (a component \
-         that holds less than 1 % of the evidence of the vectors since its creation is removed, \
-         after 2D of them); `created` minus `removed` is what is left. Under the public code's \
-         absolute rule (sp < D + 1 after 2D updates) a shuffled stream loses most of its \
-         components young, because a new one rarely sees a second nearby sample within 4 \
-         updates; the rate rule keeps them.\n"
+        "\n![core-sine]({figure})\n\nThe figure shows the library's rule; `created` minus \
+         `removed` is what is left.\n"
     ));
-    if let [a, b] = runs {
+    let find = |o: Order, a: bool| runs.iter().find(|r| r.order == o && r.absolute == a);
+    for o in [Order::Sweep, Order::Shuffled] {
+        if let (Some(rate), Some(abs)) = (find(o, false), find(o, true)) {
+            s.push_str(&format!(
+                "\n{o:?} order: the absolute rule removes {} of the {} components it creates and \
+                 keeps {} (RMSE {:.4}); the rate rule removes {} of {} and keeps {} (RMSE {:.4}).",
+                abs.removed,
+                abs.created,
+                abs.components.len(),
+                abs.rmse,
+                rate.removed,
+                rate.created,
+                rate.components.len(),
+                rate.rmse
+            ));
+        }
+    }
+    s.push('\n');
+    if let (Some(a), Some(b)) = (find(Order::Sweep, false), find(Order::Shuffled, false)) {
         let (better, worse) = if a.rmse <= b.rmse { (a, b) } else { (b, a) };
         s.push_str(&format!(
-            "\nIn this run the {:?} order recalls better (RMSE {:.4} against {:.4}).\n",
+            "\nWith the library's rule the {:?} order recalls better (RMSE {:.4} against {:.4}).\n",
             better.order, better.rmse, worse.rmse
         ));
     }

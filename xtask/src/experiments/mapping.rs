@@ -271,6 +271,17 @@ fn ate_json(r: &Run) -> serde_json::Value {
     serde_json::json!({ "corrected": r.ate.0.mean_m, "uncorrected": r.ate.1.mean_m })
 }
 
+/// The rest of what the report's table gives for a run: the largest ATE, the per-scan RPE and
+/// the corrections accepted.
+fn details_json(r: &Run) -> serde_json::Value {
+    serde_json::json!({
+        "ate_max_m": { "corrected": r.ate.0.spread_m, "uncorrected": r.ate.1.spread_m },
+        "rpe_m": { "corrected": r.rpe.0.mean_m, "uncorrected": r.rpe.1.mean_m },
+        "corrections_accepted": r.corrected.steps().iter().filter(|x| x.accepted).count(),
+        "mapping_steps": r.corrected.steps().len(),
+    })
+}
+
 /// `mapping/results.json` (the keys of the mapping issue).
 pub fn results_json(r: &Results) -> serde_json::Value {
     let laser01 = by_eps(&r.laser, 0.01).expect("run");
@@ -296,6 +307,7 @@ pub fn results_json(r: &Results) -> serde_json::Value {
             "components_literal": comps(&r.laser),
             "ate_m": ate_json(laser01),
             "ate_m_by_eps": r.laser.iter().map(|(e, x)| (format!("{e}"), ate_json(x))).collect::<serde_json::Map<_, _>>(),
+            "details_by_eps": r.laser.iter().map(|(e, x)| (format!("{e}"), details_json(x))).collect::<serde_json::Map<_, _>>(),
             "settings": "components: the paper preset, eps_max 0.1, domain the walls grown by the laser's 80 m reach, dead-reckoned; components_literal and ate_m: the literal reading (domain grown by 1 m) with the per-local-model pose correction, ate_m at eps_max 0.01; 10 scans per local model; one loop, odometry seed 1",
         },
         "sim_laser_fine": {
@@ -306,6 +318,7 @@ pub fn results_json(r: &Results) -> serde_json::Value {
             "components": coarse("sonar", 0.01),
             "components_literal": r.sonar.corrected.global().len(),
             "ate_m": ate_json(&r.sonar),
+            "details": details_json(&r.sonar),
             "settings": "eps_max 0.01; 100 scans per local model",
         },
         "intel": {
@@ -313,6 +326,7 @@ pub fn results_json(r: &Results) -> serde_json::Value {
             "ate_m": ate_json(intel01),
             "rpe_m": { "corrected": intel01.rpe.0.mean_m, "uncorrected": intel01.rpe.1.mean_m },
             "ate_m_by_eps": r.intel.iter().map(|(e, x)| (format!("{e}"), ate_json(x))).collect::<serde_json::Map<_, _>>(),
+            "details_by_eps": r.intel.iter().map(|(e, x)| (format!("{e}"), details_json(x))).collect::<serde_json::Map<_, _>>(),
             "settings": "eps_max 0.01; 10 scans per local model; dead reckoning = last ODOM before each FLASER",
         },
         "why": r.why.iter().map(|w| serde_json::json!({

@@ -284,6 +284,8 @@ pub fn results_json(r: &Results) -> serde_json::Value {
     }
     let k = 20.min(r.settings.episodes);
     let (ia, ib, apart) = early(&r.igmn, &r.doya, k);
+    let (diff, diff_h) =
+        super::stats::diff_ci(&run_means(&r.igmn, 0, k), &run_means(&r.doya, 0, k));
     let named = |list: &[(String, Method)]| {
         list.iter()
             .map(|(n, m)| {
@@ -309,6 +311,7 @@ pub fn results_json(r: &Results) -> serde_json::Value {
             "igmn_mean": ia.0, "igmn_ci95": ia.1,
             "doya_mean": ib.0, "doya_ci95": ib.1,
             "igmn_ahead_intervals_apart": apart,
+            "difference": diff, "difference_ci95": diff_h,
         },
         "long_runs": named(&r.long),
         "variants": named(&r.variants),

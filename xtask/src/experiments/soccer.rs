@@ -97,25 +97,6 @@ impl Results {
             .map(|e| mean(self.runs.iter().map(|r| f(&r.episodes[e]))))
             .collect()
     }
-    /// Standard deviation over the runs of a per-episode measure, per episode.
-    pub fn spread(&self, f: impl Fn(&SoccerEpisode) -> f64) -> Vec<f64> {
-        let m = self.curve(&f);
-        (0..self.settings.episodes)
-            .map(|e| {
-                let n = self.runs.len();
-                if n < 2 {
-                    return 0.0;
-                }
-                let v = self
-                    .runs
-                    .iter()
-                    .map(|r| (f(&r.episodes[e]) - m[e]).powi(2))
-                    .sum::<f64>()
-                    / (n - 1) as f64;
-                v.sqrt()
-            })
-            .collect()
-    }
     /// Episodes counted as "the last 100" (fewer in a quick run).
     pub fn last_k(&self) -> usize {
         self.settings.episodes.min(100)
@@ -320,40 +301,71 @@ fn smooth(v: &[f64], w: usize) -> Vec<f64> {
         .collect()
 }
 
-/// Figure 7: (a) ball–goal distance at the end of each episode, (b) time to goal; mean over
-/// the runs per episode (thin), its moving average (thick) and ± one standard deviation over
-/// the runs (band), with the baselines' and the paper's late values as horizontal lines.
+/// Figure 7: (a) ball–goal distance at the end of each episode, (b) time to goal, (c) the
+/// fraction of runs that scored; mean over the runs per episode (thin), its moving average
+/// (thick) and the 95 % interval of the mean over the runs (band, Student's t, clipped to the
+/// measure's range), with the baselines as horizontal lines and the paper's late values drawn
+/// over the episodes they are stated for.
 pub fn figure7(r: &Results, path: &Path) -> Result<(), String> {
     init_fonts()?;
-    let root = BitMapBackend::new(path, (1800, 620)).into_drawing_area();
+    let root = BitMapBackend::new(path, (2100, 640)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| e.to_string())?;
-    let panels = root.split_evenly((1, 2));
+    let panels = root.split_evenly((1, 3));
     let n = r.settings.episodes;
     let w = (n / 20).clamp(1, 25);
+    let t_max = 300.0;
     type Measure = fn(&SoccerEpisode) -> f64;
-    let specs: [(&str, &str, Measure, f64, f64, &str); 2] = [
+    // (title, y axis, measure, y top, measure's range, the paper's value and from which
+    // episode, unit)
+    type Spec = (
+        &'static str,
+        &'static str,
+        Measure,
+        f64,
+        (f64, f64),
+        Option<(f64, usize, &'static str)>,
+        &'static str,
+    );
+    let specs: [Spec; 3] = [
         (
             "(a) ball–goal distance at the end of the episode",
             "distance (m), 0 on a goal",
             |e| e.final_distance_m,
-            0.6,
-            23.0,
-            "paper: ≈ 0.6 m after episode 750",
+            20.0,
+            (0.0, f64::INFINITY),
+            Some((0.6, 750, "paper: ≈ 0.6 m after episode 750")),
+            "m",
         ),
         (
             "(b) time until the ball hits the goal",
             "time (s), t_max = 300 s on failure",
             |e| e.time_to_goal_s,
-            65.0,
-            450.0,
-            "paper: ≈ 65 s after episode 600",
+            420.0,
+            (0.0, t_max),
+            Some((65.0, 600, "paper: ≈ 65 s after episode 600")),
+            "s",
+        ),
+        (
+            "(c) goals: fraction of the runs that scored",
+            "fraction of runs (paper: \"a great part\", no number)",
+            |e| if e.goal { 1.0 } else { 0.0 },
+            1.0,
+            (0.0, 1.0),
+            None,
+            "",
         ),
     ];
-    for (area, (title, ydesc, f, paper, top, paper_label)) in panels.iter().zip(specs) {
-        let (m, sd) = (r.curve(f), r.spread(f));
+    for (area, (title, ydesc, f, top, range, paper, unit)) in panels.iter().zip(specs) {
+        let m = r.curve(f);
+        let ci: Vec<f64> = (0..n)
+            .map(|e| {
+                let v: Vec<f64> = r.runs.iter().map(|run| f(&run.episodes[e])).collect();
+                super::stats::mean_ci(&v).1
+            })
+            .collect();
         let mut chart = ChartBuilder::on(area)
             .caption(
-                format!("{title} — mean of {} runs", r.runs.len()),
+                format!("{title} — {} runs", r.runs.len()),
                 ("sans-serif", 17),
             )
             .margin(14)
@@ -370,23 +382,24 @@ pub fn figure7(r: &Results, path: &Path) -> Result<(), String> {
             .label_style(("sans-serif", 13))
             .draw()
             .map_err(|e| e.to_string())?;
+        let clip = |v: f64| v.clamp(range.0, range.1.min(top));
         let mut band: Vec<(f64, f64)> = m
             .iter()
-            .zip(&sd)
+            .zip(&ci)
             .enumerate()
-            .map(|(e, (v, s))| ((e + 1) as f64, (v + s).min(top)))
+            .map(|(e, (v, h))| ((e + 1) as f64, clip(v + h)))
             .collect();
         band.extend(
             m.iter()
-                .zip(&sd)
+                .zip(&ci)
                 .enumerate()
                 .rev()
-                .map(|(e, (v, s))| ((e + 1) as f64, (v - s).max(0.0))),
+                .map(|(e, (v, h))| ((e + 1) as f64, clip(v - h))),
         );
         chart
             .draw_series(std::iter::once(Polygon::new(band, BLUE.mix(0.15).filled())))
             .map_err(|e| e.to_string())?
-            .label("IGMN: ± 1 s.d. over runs")
+            .label("IGMN: 95 % interval of the mean over runs")
             .legend(|(x, y)| {
                 Rectangle::new([(x, y - 5), (x + 18, y + 5)], BLUE.mix(0.15).filled())
             });
@@ -424,35 +437,43 @@ pub fn figure7(r: &Results, path: &Path) -> Result<(), String> {
             (&r.scripted, "scripted sonar chaser", GREEN),
         ] {
             let v = mean(eps.iter().map(f));
+            let shown = if unit.is_empty() {
+                format!("{v:.3}")
+            } else {
+                format!("{v:.1} {unit}")
+            };
             chart
                 .draw_series(DashedLineSeries::new(hline(v), 10, 6, col.stroke_width(2)))
                 .map_err(|e| e.to_string())?
-                .label(format!(
-                    "{name} (mean of {} episodes): {v:.1} {}",
-                    eps.len(),
-                    if title.starts_with("(a)") { "m" } else { "s" }
-                ))
+                .label(format!("{name} (mean of {} episodes): {shown}", eps.len()))
                 .legend(move |(x, y)| PathElement::new([(x, y), (x + 18, y)], col.stroke_width(2)));
         }
-        chart
-            .draw_series(DashedLineSeries::new(
-                hline(paper),
-                4,
-                4,
-                PURPLE.stroke_width(2),
-            ))
-            .map_err(|e| e.to_string())?
-            .label(paper_label)
-            .legend(|(x, y)| PathElement::new([(x, y), (x + 18, y)], PURPLE.stroke_width(2)));
+        if let Some((v, from, label)) = paper {
+            // Only over the episodes the paper states it for (none in a short run).
+            if n > from {
+                chart
+                    .draw_series(DashedLineSeries::new(
+                        vec![(from as f64, v), (n as f64, v)],
+                        4,
+                        4,
+                        PURPLE.stroke_width(3),
+                    ))
+                    .map_err(|e| e.to_string())?
+                    .label(label)
+                    .legend(|(x, y)| {
+                        PathElement::new([(x, y), (x + 18, y)], PURPLE.stroke_width(3))
+                    });
+            }
+        }
         if title.starts_with("(b)") {
             let t = r.minimum_time();
             chart
-                .draw_series(DashedLineSeries::new(hline(t), 2, 4, GREY.stroke_width(2)))
+                .draw_series(DashedLineSeries::new(hline(t), 2, 6, GREY.stroke_width(1)))
                 .map_err(|e| e.to_string())?
                 .label(format!(
-                    "minimum episode time here (scripted, true state): {t:.0} s"
+                    "ours, not a result: a scripted player on the true state needs {t:.0} s (the wheel limit is set so)"
                 ))
-                .legend(|(x, y)| PathElement::new([(x, y), (x + 18, y)], GREY.stroke_width(2)));
+                .legend(|(x, y)| PathElement::new([(x, y), (x + 18, y)], GREY.stroke_width(1)));
         }
         // The y range leaves a free band above the data for the legend.
         draw_legend(&mut chart, SeriesLabelPosition::UpperLeft, 13, 0.9)?;
@@ -497,10 +518,11 @@ pub fn figure8(r: &Results, path: &Path) -> Result<(), String> {
     let mut chart = ChartBuilder::on(&root)
         .caption(
             format!(
-                "robot and ball in episode {} of run {seed} — {outcome}",
-                r.settings.episodes
+                "episode {} of run {seed}, the best of the {} runs' last episodes (fastest goal, else ball nearest the goal) — {outcome}",
+                r.settings.episodes,
+                r.runs.len()
             ),
-            ("sans-serif", 18),
+            ("sans-serif", 15),
         )
         .margin(14)
         .x_label_area_size(42)
@@ -759,7 +781,14 @@ pub fn report(r: &Results, fig7: &str, fig8: &str) -> String {
         ));
     }
     let c = r.curve(|e| e.final_distance_m);
-    let first = mean(c.iter().take(k).copied());
+    // Two windows that do not overlap: the first and last k, or halves of a short run.
+    let kw = if s.episodes >= 2 * k {
+        k
+    } else {
+        (s.episodes / 2).max(1)
+    };
+    let first = mean(c.iter().take(kw).copied());
+    let late = mean(c.iter().skip(c.len().saturating_sub(kw)).copied());
     let (chaser_d, chaser_g) = (
         mean(r.scripted.iter().map(|x| x.final_distance_m)),
         mean(r.scripted.iter().map(|x| x.goal as u8 as f64)),
@@ -770,8 +799,8 @@ pub fn report(r: &Results, fig7: &str, fig8: &str) -> String {
     );
     out.push_str(&format!(
         "\n**Measured, against the paper and the chaser.** The mean ball–goal distance goes from \
-         {first:.2} m over the first {k} episodes to {d:.2} m over the last {k}, with {:.1} % \
-         goals at the end, against the paper's stated ≈ 0.6 m and the sonar chaser's {chaser_d:.2} m \
+         {first:.2} m over the first {kw} episodes to {late:.2} m over the last {kw}, with {:.1} % \
+         goals over the last {k} ({d:.2} m), against the paper's stated ≈ 0.6 m and the sonar chaser's {chaser_d:.2} m \
          and {:.1} %: the agent is {} the chaser on distance and {} it on goals. \
          docs/rl.md (\"Robot soccer\") gives what we tried.\n\n\
          ![soccer, Figure 7]({fig7})\n\n![soccer, Figure 8]({fig8})\n",
