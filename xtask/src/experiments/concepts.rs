@@ -112,11 +112,13 @@ pub fn results_json(r: &Results) -> serde_json::Value {
             "created": r.runs[0].created,
             "second_lap_created": r.second_lap_created,
             "labels": r.runs[0].concepts.iter().map(|c| c.label.clone()).collect::<Vec<_>>(),
+            "distinct_labels": distinct(&r.runs[0]),
         },
         "world_b": {
             "concepts": r.runs[1].concepts.len(),
             "created": r.runs[1].created,
             "labels": r.runs[1].concepts.iter().map(|c| c.label.clone()).collect::<Vec<_>>(),
+            "distinct_labels": distinct(&r.runs[1]),
         },
         "reuse": { "b_steps_explained_by_a": r.reuse },
         "eps_sweep": r.eps_sweep.iter().map(|(e, a, b)| serde_json::json!({
@@ -159,7 +161,8 @@ fn agreement_json(w: &WorldRun) -> serde_json::Value {
 
 use super::plot::palette::CATEGORICAL as PALETTE;
 
-/// 2 × 3 panels: each world, coloured by IGMN's concept, ARAVQ's model vector, k-means' label.
+/// 2 × 3 panels: each world, coloured by the automatic label of IGMN's concept, ARAVQ's model
+/// vector, k-means' class; an arrow at the start.
 pub fn figure(r: &Results, path: &Path) -> Result<(), String> {
     init_fonts()?;
     let root = BitMapBackend::new(path, (1800, 1000)).into_drawing_area();
@@ -212,6 +215,39 @@ pub fn figure(r: &Results, path: &Path) -> Result<(), String> {
                     ))
                     .map_err(|e| e.to_string())?;
             }
+            // IGMN: one colour per automatic label (the paper's symbols stand for its named
+            // concepts); ARAVQ and k-means: one per class.
+            let seq: Vec<usize> = if m == 0 {
+                let labels: Vec<&str> = run.concepts.iter().map(|c| c.label.as_str()).collect();
+                let mut names: Vec<&str> = Vec::new();
+                for l in &labels {
+                    if !names.contains(l) {
+                        names.push(l);
+                    }
+                }
+                seq.iter()
+                    .map(|&k| {
+                        labels
+                            .get(k)
+                            .and_then(|l| names.iter().position(|n| n == l))
+                            .unwrap_or(usize::MAX)
+                    })
+                    .collect()
+            } else {
+                seq
+            };
+            let label_names: Vec<(String, usize)> = if m == 0 {
+                let mut names: Vec<(String, usize)> = Vec::new();
+                for c in &run.concepts {
+                    match names.iter_mut().find(|(n, _)| *n == c.label) {
+                        Some(e) => e.1 += 1,
+                        None => names.push((c.label.clone(), 1)),
+                    }
+                }
+                names
+            } else {
+                Vec::new()
+            };
             let n_classes = seq
                 .iter()
                 .filter(|&&c| c != usize::MAX)
@@ -234,9 +270,13 @@ pub fn figure(r: &Results, path: &Path) -> Result<(), String> {
                     .map(|(p, _)| *p)
                     .collect();
                 let label = if m == 0 {
-                    run.concepts
-                        .get(k)
-                        .map_or(format!("{k}"), |c| format!("{}: {}", c.id, c.label))
+                    label_names.get(k).map_or(format!("{k}"), |(n, c)| {
+                        if *c == 1 {
+                            n.clone()
+                        } else {
+                            format!("{n} ({c} components)")
+                        }
+                    })
                 } else {
                     format!("{name} {k}")
                 };
@@ -258,6 +298,46 @@ pub fn figure(r: &Results, path: &Path) -> Result<(), String> {
                         n_classes - named.len()
                     ))
                     .legend(|(x, y)| Circle::new((x + 6, y), 1, WHITE.filled()));
+            }
+            // The start, as the paper's black arrow: the first position and the direction to
+            // the first one 0.5 m away.
+            if let Some(&p0) = run.positions.first() {
+                let ahead = run
+                    .positions
+                    .iter()
+                    .find(|p| (p.0 - p0.0).hypot(p.1 - p0.1) >= 0.5)
+                    .copied()
+                    .unwrap_or((p0.0 + 1.0, p0.1));
+                let (dx, dy) = (ahead.0 - p0.0, ahead.1 - p0.1);
+                let len = dx.hypot(dy).max(1e-9);
+                let (ux, uy) = (dx / len, dy / len);
+                let l = 1.6;
+                let tip = (p0.0 + l * ux, p0.1 + l * uy);
+                let head = 0.5;
+                let left = (
+                    tip.0 - head * (ux - 0.5 * uy),
+                    tip.1 - head * (uy + 0.5 * ux),
+                );
+                let right = (
+                    tip.0 - head * (ux + 0.5 * uy),
+                    tip.1 - head * (uy - 0.5 * ux),
+                );
+                chart
+                    .draw_series(std::iter::once(PathElement::new(
+                        vec![p0, tip],
+                        BLACK.stroke_width(3),
+                    )))
+                    .map_err(|e| e.to_string())?
+                    .label("start and direction")
+                    .legend(|(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 14, y)], BLACK.stroke_width(3))
+                    });
+                chart
+                    .draw_series(std::iter::once(Polygon::new(
+                        vec![tip, left, right],
+                        BLACK.filled(),
+                    )))
+                    .map_err(|e| e.to_string())?;
             }
             draw_legend(&mut chart, SeriesLabelPosition::UpperMiddle, 11, 0.9)?;
         }
@@ -348,8 +428,23 @@ pub fn report(r: &Results, figure: &str) -> String {
     s.push_str(".\n\n");
     s.push_str(&why(r));
     s.push_str(&agreement(r));
-    s.push_str(&format!("![concepts]({figure})\n"));
+    s.push_str(&format!(
+        "![concepts]({figure})\n\nThe IGMN panels colour each step by the automatic label of its \
+         concept — {} labels in world (a), {} in world (b), the counts comparable to the paper's 4 \
+         and 7 symbols — the others by class; the arrow is the start and direction, as in the \
+         paper's Figures 3 and 4.\n",
+        distinct(a),
+        distinct(b)
+    ));
     s
+}
+
+/// Distinct automatic labels among a world's concepts.
+fn distinct(run: &WorldRun) -> usize {
+    let mut v: Vec<&str> = run.concepts.iter().map(|c| c.label.as_str()).collect();
+    v.sort_unstable();
+    v.dedup();
+    v.len()
 }
 
 /// The measured explanation of the counts.
