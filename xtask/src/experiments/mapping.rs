@@ -404,8 +404,9 @@ fn with_panel(
     Ok(())
 }
 
-/// The simulated runs: component ellipses (Mahalanobis 2) over the true walls, and the
-/// occupancy of the finer laser map.
+/// The simulated runs, one row each (laser ε_max 0.1, laser 0.01, sonar 0.01: the paper's
+/// Figures 11–12, 13–14, 15–16): component ellipses (Mahalanobis 2) over the true walls, and
+/// the occupancy the components define.
 pub fn figure_sim(r: &Results, path: &Path) -> Result<(), String> {
     init_fonts()?;
     let world = World::mapping_loop();
@@ -414,40 +415,35 @@ pub fn figure_sim(r: &Results, path: &Path) -> Result<(), String> {
         .iter()
         .map(|w| (w.a.x, w.a.y, w.b.x, w.b.y))
         .collect();
-    let root = BitMapBackend::new(path, (1800, 1100)).into_drawing_area();
+    let rows = r.coarse.len().max(1);
+    let root = BitMapBackend::new(path, (1800, 520 * rows as u32)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| e.to_string())?;
-    let areas = root.split_evenly((2, 2));
+    let areas = root.split_evenly((rows, 2));
     let b = bounds(&walls, &[]);
-    let runs: Vec<(String, &Run)> = r
-        .coarse
-        .iter()
-        .map(|(name, e, run)| {
-            (
-                format!(
-                    "{name}, ε_max = {e}, paper preset: {} components",
-                    run.corrected.global().len()
-                ),
-                run,
-            )
-        })
-        .collect();
-    for (area, (title, run)) in areas.iter().zip(&runs) {
-        with_panel(area, title, b, 4.0, true, |chart| {
-            for w in &walls {
-                chart
+    for (i, (name, e, run)) in r.coarse.iter().enumerate() {
+        let figs = match (name.as_str(), *e == 0.1) {
+            ("laser", true) => "the paper's Figs. 11 and 12",
+            ("laser", false) => "the paper's Figs. 13 and 14",
+            _ => "the paper's Figs. 15 and 16",
+        };
+        let title = format!(
+            "{name}, ε_max = {e}, paper preset: {} components ({figs})",
+            run.corrected.global().len()
+        );
+        with_panel(&areas[2 * i], &title, b, 4.0, true, |chart| {
+            for (k, w) in walls.iter().enumerate() {
+                let s = chart
                     .draw_series(LineSeries::new(
                         [(w.0, w.1), (w.2, w.3)],
                         LIGHT_GREY.stroke_width(1),
                     ))
                     .map_err(|e| e.to_string())?;
+                if k == 0 {
+                    s.label("true walls").legend(|(x, y)| {
+                        PathElement::new([(x, y), (x + 18, y)], LIGHT_GREY.stroke_width(2))
+                    });
+                }
             }
-            chart
-                .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
-                .map_err(|e| e.to_string())?
-                .label("true walls")
-                .legend(|(x, y)| {
-                    PathElement::new([(x, y), (x + 18, y)], LIGHT_GREY.stroke_width(2))
-                });
             let mut first = true;
             for c in run.corrected.global().components() {
                 let (m, cv) = (c.mean(), c.covariance());
@@ -465,24 +461,18 @@ pub fn figure_sim(r: &Results, path: &Path) -> Result<(), String> {
             }
             Ok(())
         })?;
+        occupancy_panel(
+            &areas[2 * i + 1],
+            &format!("occupancy, {name} ε_max = {e}"),
+            run,
+            b,
+            &walls,
+        )?;
     }
-    // Occupancy of the finer laser map.
-    let fine = r
-        .coarse
-        .iter()
-        .find(|(n, e, _)| n == "laser" && *e == 0.01)
-        .map(|(_, _, run)| run)
-        .ok_or("no run")?;
-    occupancy_panel(
-        &areas[3],
-        "occupancy, laser ε_max = 0.01 (black: p → 1)",
-        fine,
-        b,
-        &walls,
-    )?;
     root.present().map_err(|e| e.to_string())
 }
 
+/// The occupancy of a run's map (grey: black is p → 1), the true walls if any, and a scale.
 fn occupancy_panel(
     area: &Area<'_>,
     title: &str,
@@ -498,31 +488,48 @@ fn occupancy_panel(
         res,
     )
     .map_err(|e| e.to_string())?;
-    with_panel(area, title, b, 4.0, false, |chart| {
+    let grey = |p: f64| {
+        let v = ((1.0 - p.clamp(0.0, 1.0)) * 255.0) as u8;
+        RGBColor(v, v, v)
+    };
+    with_panel(area, title, b, 4.0, true, |chart| {
         chart
             .draw_series((0..grid.height).flat_map(|r| {
                 let g = &grid;
                 (0..g.width).filter_map(move |c| {
                     let p = g.p[r * g.width + c];
                     (p > 0.02).then(|| {
-                        let v = ((1.0 - p) * 255.0) as u8;
                         let x = g.origin.0 + c as f64 * g.resolution;
                         let y = g.origin.1 + r as f64 * g.resolution;
                         Rectangle::new(
                             [(x, y), (x + g.resolution, y + g.resolution)],
-                            RGBColor(v, v, v).filled(),
+                            grey(p).filled(),
                         )
                     })
                 })
             }))
             .map_err(|e| e.to_string())?;
-        for w in walls {
-            chart
+        for (k, w) in walls.iter().enumerate() {
+            let s = chart
                 .draw_series(LineSeries::new(
                     [(w.0, w.1), (w.2, w.3)],
                     ORANGE.mix(0.6).stroke_width(1),
                 ))
                 .map_err(|e| e.to_string())?;
+            if k == 0 {
+                s.label("true walls").legend(|(x, y)| {
+                    PathElement::new([(x, y), (x + 18, y)], ORANGE.stroke_width(2))
+                });
+            }
+        }
+        // The scale, as legend entries (cells below p = 0.02 are left white).
+        for step in [0.1, 0.25, 0.5, 0.75, 1.0] {
+            let col = grey(step);
+            chart
+                .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
+                .map_err(|e| e.to_string())?
+                .label(format!("occupancy p = {step:.2}"))
+                .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 18, y + 6)], col.filled()));
         }
         Ok(())
     })
