@@ -778,7 +778,8 @@ pub fn report(r: &Results, sim_fig: &str, intel_fig: &str, logs_fig: &str) -> St
         "**`igmn map` on the four CARMEN logs** (defaults, no per-log setting: per-scan ICP from \
          the odometry prior, a correlative search where ICP does not fit, submaps of 10 scans, \
          loop closures verified by fit, ambiguity and the walls' constraint, the pose graph by \
-         Levenberg–Marquardt; the IGMN map at ε_max 0.01 learned along the solved trajectory). \
+         Levenberg–Marquardt, then odometry links between consecutive submaps weighted by how \
+         well odometry agrees with the solved graph, solved once more; the IGMN map at ε_max 0.01 learned along the solved trajectory). \
          ATE: mean position error after the least-squares rigid alignment of the positions \
          (Horn; `evo_ape --align`), beside it the same with the first poses aligned (the \
          figure the logs' own description quotes for odometry, which carries any error of the \
