@@ -2,17 +2,12 @@
 //! value of a target region recalled from everything else, for many candidates that differ
 //! only in a few *varying* values — the Q value of many actions at one state, in
 //! reinforcement learning. Per component, what depends only on the fixed values is computed
-//! once (O(D²), no factorisation); a candidate then costs O(|V|²) per component, and nothing
-//! for a component whose weight is bound to be exactly 0 for every candidate of the family.
+//! once (O(D²), no factorisation); a candidate then costs O(|V|²) per component (unrolled for
+//! |V| = 1 and 2).
 
 use super::{Igmn, RegionRef};
 use crate::component::LN_2PI;
 use crate::error::{IgmnError, Result, check_vector};
-
-/// A component whose log weight lies this far below a candidate's best is skipped: its
-/// posterior, e^−746 relative, is exactly 0 in f64 (`exp` underflows below −745.2), so
-/// skipping it leaves every sum, and the recall, bit for bit what the full sum gives.
-const SKIP_BELOW: f64 = 746.0;
 
 /// Recalls of a one-value target region from every other value, for candidates that share the
 /// values of the `fixed` regions and differ in those of the `varying` ones; see
@@ -26,13 +21,6 @@ pub struct ScalarFamily {
     /// Per component (struct of arrays): log p(j) − ½((D − 1) ln 2π + log|C| + ln λ_tt) −
     /// ½ e_Fᵀ Λ_FF e_F.
     log_const: Vec<f64>,
-    /// Per component: an upper bound of its log weight over every candidate, log p(j) −
-    /// ½((D − 1) ln 2π + log|C| + ln λ_tt) − ½ d²_F with d²_F the distance of the fixed values
-    /// under the component's marginal over them (never more than the distance of fixed and
-    /// varying values together); +∞ where it could not be computed.
-    bound: Vec<f64>,
-    /// The component of largest bound (the first on ties).
-    best: usize,
     /// Per component: Λ_VF e_F (|V| each).
     g: Vec<f64>,
     /// Per component: Λ_VV (|V| × |V|, row-major).
@@ -119,8 +107,6 @@ impl Igmn {
             generation: self.generation,
             nv,
             log_const: Vec::with_capacity(k),
-            bound: Vec::with_capacity(k),
-            best: 0,
             g: Vec::with_capacity(k * nv),
             lvv: Vec::with_capacity(k * nv * nv),
             mu_v: Vec::with_capacity(k * nv),
@@ -130,10 +116,6 @@ impl Igmn {
             mu_t: Vec::with_capacity(k),
         };
         let mut e_f = vec![0.0; f.len()];
-        // The block of Λ over the varying values and the target (r × r), and Λ_{V∪t, F} e_F.
-        let r = nv + 1;
-        let mut m = vec![0.0; r * r];
-        let mut h = vec![0.0; r];
         for c in &self.comps {
             let lam = c.precision_view(self.engine());
             let row = |i: usize| &lam[i * d..(i + 1) * d];
@@ -165,87 +147,21 @@ impl Igmn {
                     fam.lvv.push(lam[i * d + j]);
                 }
             }
-            let log_norm = if c.silenced {
+            fam.log_const.push(if c.silenced {
                 f64::NEG_INFINITY
             } else {
-                c.sp.ln() - log_total - 0.5 * ((d - 1) as f64 * LN_2PI + c.log_det + ltt.ln())
-            };
-            // d²_F = e_Fᵀ(Λ_FF − Λ_FR Λ_RR⁻¹ Λ_RF)e_F = quad_f − hᵀ Λ_RR⁻¹ h, R = V ∪ {t}.
-            let (g0, l0) = (fam.g.len() - nv, fam.lvv.len() - nv * nv);
-            for a in 0..nv {
-                h[a] = fam.g[g0 + a];
-                for b in 0..nv {
-                    m[a * r + b] = fam.lvv[l0 + a * nv + b];
-                }
-                m[a * r + nv] = trow[v[a]];
-                m[nv * r + a] = trow[v[a]];
-            }
-            h[nv] = lin_f;
-            m[nv * r + nv] = ltt;
-            let bound = match quad_solved(&mut m, &h, r) {
-                Some(q) => log_norm - 0.5 * (quad_f - q).max(0.0),
-                None => f64::INFINITY,
-            };
-            fam.log_const.push(log_norm - 0.5 * quad_f);
-            fam.bound.push(bound);
+                c.sp.ln()
+                    - log_total
+                    - 0.5 * ((d - 1) as f64 * LN_2PI + c.log_det + ltt.ln() + quad_f)
+            });
             fam.mu_v.extend(v.iter().map(|&i| c.mean[i]));
             fam.lin_f.push(lin_f);
             fam.lam_v.extend(v.iter().map(|&i| trow[i]));
             fam.ltt.push(ltt);
             fam.mu_t.push(c.mean[ti]);
         }
-        // The first of largest bound (a NaN bound is never the best: it is never skipped).
-        let mut best = 0;
-        for (j, b) in fam.bound.iter().enumerate() {
-            if *b > fam.bound[best] {
-                best = j;
-            }
-        }
-        fam.best = best;
         Ok(fam)
     }
-}
-
-/// hᵀ M⁻¹ h for a symmetric positive definite r × r matrix M (overwritten by its Cholesky
-/// factor); `None` when M is not numerically positive definite.
-fn quad_solved(m: &mut [f64], h: &[f64], r: usize) -> Option<f64> {
-    for j in 0..r {
-        let mut s = m[j * r + j];
-        for p in 0..j {
-            s -= m[j * r + p] * m[j * r + p];
-        }
-        if !(s > 0.0 && s.is_finite()) {
-            return None;
-        }
-        let l = s.sqrt();
-        m[j * r + j] = l;
-        for i in j + 1..r {
-            let mut s = m[i * r + j];
-            for p in 0..j {
-                s -= m[i * r + p] * m[j * r + p];
-            }
-            m[i * r + j] = s / l;
-        }
-    }
-    // ‖L⁻¹ h‖² by forward substitution.
-    let mut y = [0.0f64; 8];
-    let mut q = 0.0;
-    let mut y_heap;
-    let y: &mut [f64] = if r <= y.len() {
-        &mut y[..r]
-    } else {
-        y_heap = vec![0.0; r];
-        &mut y_heap
-    };
-    for i in 0..r {
-        let mut s = h[i];
-        for p in 0..i {
-            s -= m[i * r + p] * y[p];
-        }
-        y[i] = s / m[i * r + i];
-        q += y[i] * y[i];
-    }
-    q.is_finite().then_some(q)
 }
 
 impl ScalarFamily {
@@ -268,6 +184,39 @@ impl ScalarFamily {
             &mut e_heap
         };
         let mut eval = |j: usize| -> (f64, f64) {
+            if nv == 2 {
+                // The same operations as below, in the same order, unrolled (two actions of a
+                // robot, the usual case).
+                let (x0, x1) = (varying_values[0], varying_values[1]);
+                let mv = &self.mu_v[2 * j..2 * j + 2];
+                let (e0, e1) = (x0 - mv[0], x1 - mv[1]);
+                let l = &self.lvv[4 * j..4 * j + 4];
+                let g = &self.g[2 * j..2 * j + 2];
+                let s0 = l[0] * e0 + l[1] * e1;
+                let s1 = l[2] * e0 + l[3] * e1;
+                let mut quad_v = 0.0;
+                quad_v += e0 * (s0 + 2.0 * g[0]);
+                quad_v += e1 * (s1 + 2.0 * g[1]);
+                let lv = &self.lam_v[2 * j..2 * j + 2];
+                let lin = self.lin_f[j] + (lv[0] * e0 + lv[1] * e1);
+                let ltt = self.ltt[j];
+                return (
+                    self.log_const[j] - 0.5 * (quad_v - lin * lin / ltt),
+                    self.mu_t[j] - lin / ltt,
+                );
+            }
+            if nv == 1 {
+                let e0 = varying_values[0] - self.mu_v[j];
+                let s0 = self.lvv[j] * e0;
+                let mut quad_v = 0.0;
+                quad_v += e0 * (s0 + 2.0 * self.g[j]);
+                let lin = self.lin_f[j] + self.lam_v[j] * e0;
+                let ltt = self.ltt[j];
+                return (
+                    self.log_const[j] - 0.5 * (quad_v - lin * lin / ltt),
+                    self.mu_t[j] - lin / ltt,
+                );
+            }
             let mu_v = &self.mu_v[j * nv..(j + 1) * nv];
             for ((e, x), m) in e_v.iter_mut().zip(varying_values).zip(mu_v) {
                 *e = x - m;
@@ -298,57 +247,27 @@ impl ScalarFamily {
                 self.mu_t[j] - lin / ltt,
             )
         };
-        // Components whose bound lies SKIP_BELOW under the best component's weight would get a
-        // posterior of exactly 0: they are skipped (a NaN weight makes the cut NaN, and then
-        // nothing is skipped, so the NaN is seen below).
-        let cut = if k > 0 {
-            eval(self.best).0 - SKIP_BELOW
-        } else {
-            f64::NEG_INFINITY
-        };
-        let mut kept: Vec<(f64, f64)> = Vec::with_capacity(k.min(64));
-        for j in 0..k {
-            if self.bound[j] < cut {
-                continue;
-            }
-            kept.push(eval(j));
-        }
-        if kept.iter().any(|(l, _)| l.is_nan()) {
+        let mut parts: Vec<(f64, f64)> = (0..k).map(&mut eval).collect();
+        if parts.iter().any(|(l, _)| l.is_nan()) {
             return Err(IgmnError::Numerical(
                 "marginal likelihood is not a number".into(),
             ));
         }
-        // posterior_from_log over the kept components, the mean summed in the same order.
-        let m = kept
+        // posterior_from_log's arithmetic, the mean summed in the same order.
+        let m = parts
             .iter()
             .map(|(l, _)| *l)
             .fold(f64::NEG_INFINITY, f64::max);
         if m == f64::NEG_INFINITY {
-            // Every weight is −∞ (nothing was skipped then): a uniform posterior.
-            let u = 1.0 / kept.len() as f64;
-            return Ok(kept.iter().map(|(_, mean)| u * mean).sum());
+            // Every weight is −∞: a uniform posterior.
+            let u = 1.0 / parts.len() as f64;
+            return Ok(parts.iter().map(|(_, mean)| u * mean).sum());
         }
         let mut s = 0.0;
-        for (l, _) in kept.iter_mut() {
+        for (l, _) in parts.iter_mut() {
             *l = (*l - m).exp();
             s += *l;
         }
-        Ok(kept.iter().map(|(p, mean)| (p / s) * mean).sum())
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::quad_solved;
-
-    #[test]
-    fn the_quadratic_form_of_the_inverse_is_exact_on_a_hand_case() {
-        // M = [[4, 2], [2, 3]], M⁻¹ = [[3, −2], [−2, 4]] / 8, h = (1, 2): hᵀM⁻¹h = 11/8.
-        let mut m = vec![4.0, 2.0, 2.0, 3.0];
-        let q = quad_solved(&mut m, &[1.0, 2.0], 2).unwrap();
-        assert!((q - 11.0 / 8.0).abs() < 1e-15, "{q}");
-        // Not positive definite: no bound (the component is then never skipped).
-        let mut m = vec![1.0, 2.0, 2.0, 1.0];
-        assert_eq!(quad_solved(&mut m, &[1.0, 0.0], 2), None);
+        Ok(parts.iter().map(|(p, mean)| (p / s) * mean).sum())
     }
 }
