@@ -116,6 +116,18 @@ impl Igmn {
             mu_t: Vec::with_capacity(k),
         };
         let mut e_f = vec![0.0; f.len()];
+        // Fixed values that are one contiguous run of indices (a state region) are read as a
+        // slice: the same products summed in the same order, without the index gathers.
+        let run = f
+            .first()
+            .filter(|&&f0| f.iter().enumerate().all(|(k, &i)| i == f0 + k))
+            .map(|&f0| f0..f0 + f.len());
+        let dot = |r: &[f64], e_f: &[f64]| -> f64 {
+            match &run {
+                Some(span) => r[span.clone()].iter().zip(e_f).map(|(a, b)| a * b).sum(),
+                None => f.iter().zip(e_f).map(|(&j, ej)| r[j] * ej).sum(),
+            }
+        };
         for c in &self.comps {
             let lam = c.precision_view(self.engine());
             let row = |i: usize| &lam[i * d..(i + 1) * d];
@@ -131,17 +143,13 @@ impl Igmn {
             // e_Fᵀ Λ_FF e_F, Λ_VF e_F, λ_F · e_F.
             let mut quad_f = 0.0;
             for (&i, ei) in f.iter().zip(&e_f) {
-                let r = row(i);
-                let s: f64 = f.iter().zip(&e_f).map(|(&j, ej)| r[j] * ej).sum();
-                quad_f += ei * s;
+                quad_f += ei * dot(row(i), &e_f);
             }
             for &i in &v {
-                let r = row(i);
-                fam.g
-                    .push(f.iter().zip(&e_f).map(|(&j, ej)| r[j] * ej).sum());
+                fam.g.push(dot(row(i), &e_f));
             }
             let trow = row(ti);
-            let lin_f: f64 = f.iter().zip(&e_f).map(|(&j, ej)| trow[j] * ej).sum();
+            let lin_f: f64 = dot(trow, &e_f);
             for &i in &v {
                 for &j in &v {
                     fam.lvv.push(lam[i * d + j]);
