@@ -129,8 +129,8 @@ const EXPERIMENTS: &[Experiment] = &[
     Experiment {
         name: "readings",
         about: "one reading of the learning rule: a grid of readings on the cheap form of the paper's six counts",
-        full_s: 400,
-        quick_s: 77,
+        full_s: 330,
+        quick_s: 30,
         run: readings,
     },
     Experiment {
@@ -143,14 +143,14 @@ const EXPERIMENTS: &[Experiment] = &[
     Experiment {
         name: "pendulum",
         about: "pendulum swing-up: IGMN agent vs Doya's actor-critic, t_up per episode (paper Fig. 6)",
-        full_s: 160,
+        full_s: 110,
         quick_s: 4,
         run: pendulum,
     },
     Experiment {
         name: "soccer",
         about: "robot soccer: lead the ball into the goal from 8 sonars, 30 seeds x 1000 episodes (paper Figs. 7-8)",
-        full_s: 3080,
+        full_s: 2070,
         quick_s: 7,
         run: soccer,
     },
@@ -158,7 +158,7 @@ const EXPERIMENTS: &[Experiment] = &[
         name: "mapping",
         about: "feature-based mapping: simulated laser and sonar loops, the Intel lab log (paper Figs. 11-16), igmn map on four CARMEN logs",
         full_s: 80,
-        quick_s: 52,
+        quick_s: 45,
         run: mapping,
     },
 ];
@@ -433,7 +433,10 @@ fn glance_rows(dir: &Path) -> Vec<Glance> {
         rows.push(Glance {
             exp: "pendulum",
             source: "RL, pendulum, Fig. 6a",
-            what: "the paper's agent swings up and holds: t_up, last 10 of 100 episodes".into(),
+            what: format!(
+                "the paper's agent swings up and holds: t_up, last 10 of {} episodes",
+                f(&v, "episodes").unwrap_or(0.0)
+            ),
             paper: "rises to ≈ 10 s and more",
             ours: show(last, 2, " s"),
             verdict: match last {
