@@ -142,7 +142,8 @@ fn main() {
         "\nFitted growth: time ∝ K^{slope:.2} (least squares on the medians, log–log). The \
          readings are matched through a grid index of the global components' gate boxes (the \
          same matches as a full scan, tested); what still grows with K is building that index \
-         and `absorb`, which compares each local component with every global one. The paper \
+         and `absorb`, which bounds each local component's distance to every global one (a cheap \
+         lower bound) and computes it only where the bound allows a merge. The paper \
          reports a whole mapping step under 30 ms with more than 500 units. Medians of {reps} \
          repetitions."
     );
