@@ -371,20 +371,23 @@ struct Glance {
     note: String,
 }
 
+/// `NAME/results.json` in `dir`, parsed (`None` when absent or unreadable).
+fn read_results(dir: &Path, name: &str) -> Option<serde_json::Value> {
+    let text = std::fs::read_to_string(dir.join(name).join("results.json")).ok()?;
+    serde_json::from_str(&text).ok()
+}
+
 /// The glance table's rows, read from the results.json files present in `dir`.
 fn glance_rows(dir: &Path) -> Vec<Glance> {
-    let read = |name: &str| -> Option<serde_json::Value> {
-        let text = std::fs::read_to_string(dir.join(name).join("results.json")).ok()?;
-        serde_json::from_str(&text).ok()
-    };
+    let read = |name: &str| read_results(dir, name);
     let f = |v: &serde_json::Value, path: &str| at(v, path).and_then(|x| x.as_f64());
-    let within2 = |x: f64, paper: f64| {
-        if x >= paper / 2.0 && x <= paper * 2.0 {
-            Verdict::Reproduced
-        } else {
-            Verdict::NotReproduced
-        }
+    // Reproduced when the value is present and passes the row's test.
+    let verdict = |x: Option<f64>, pass: &dyn Fn(f64) -> bool| match x {
+        Some(x) if pass(x) => Verdict::Reproduced,
+        _ => Verdict::NotReproduced,
     };
+    let within2 =
+        |x: Option<f64>, paper: f64| verdict(x, &|x| x >= paper / 2.0 && x <= paper * 2.0);
     let show = |x: Option<f64>, digits: usize, unit: &str| {
         x.map_or("—".to_string(), |x| format!("{x:.digits$}{unit}"))
     };
@@ -401,7 +404,7 @@ fn glance_rows(dir: &Path) -> Vec<Glance> {
                 what: format!("concepts, world ({})", &key[6..]),
                 paper,
                 ours: show(x, 0, ""),
-                verdict: x.map_or(Verdict::NotReproduced, |x| within2(x, pn)),
+                verdict: within2(x, pn),
                 note: "components alive after one lap; within a factor 2".into(),
             });
         }
@@ -418,7 +421,7 @@ fn glance_rows(dir: &Path) -> Vec<Glance> {
             what: "units added (mean per run), the paper's agent (eq. 5)".into(),
             paper: "109.41",
             ours: show(units, 1, ""),
-            verdict: units.map_or(Verdict::NotReproduced, |x| within2(x, 109.41)),
+            verdict: within2(units, 109.41),
             note: format!(
                 "within a factor 2; {} seeds",
                 paper_agent
@@ -439,10 +442,7 @@ fn glance_rows(dir: &Path) -> Vec<Glance> {
             ),
             paper: "rises to ≈ 10 s and more",
             ours: show(last, 2, " s"),
-            verdict: match last {
-                Some(x) if x >= 5.0 => Verdict::Reproduced,
-                _ => Verdict::NotReproduced,
-            },
+            verdict: verdict(last, &|x| x >= 5.0),
             note: "reproduced if ≥ 5 s (half the paper's level)".into(),
         });
         let ahead = at(&v, "first20/igmn_ahead_intervals_apart").and_then(|x| x.as_bool());
@@ -482,7 +482,7 @@ fn glance_rows(dir: &Path) -> Vec<Glance> {
             what: format!("ball–goal distance, last {k:.0} episodes"),
             paper: "≈ 0.6 m (after episode 750)",
             ours: show(d, 2, " m"),
-            verdict: d.map_or(Verdict::NotReproduced, |x| within2(x, 0.6)),
+            verdict: within2(d, 0.6),
             note: "within a factor 2".into(),
         });
         let t = f(&v, "last100/time_to_goal_s");
@@ -492,7 +492,7 @@ fn glance_rows(dir: &Path) -> Vec<Glance> {
             what: format!("time to goal, last {k:.0} episodes"),
             paper: "≈ 65 s (after episode 600)",
             ours: show(t, 1, " s"),
-            verdict: t.map_or(Verdict::NotReproduced, |x| within2(x, 65.0)),
+            verdict: within2(t, 65.0),
             note: "within a factor 2; t_max = 300 s on failure".into(),
         });
         let g = f(&v, "last100/goal_fraction");
@@ -502,10 +502,7 @@ fn glance_rows(dir: &Path) -> Vec<Glance> {
             what: format!("goals, last {k:.0} episodes (fraction)"),
             paper: "\"great part of the episodes\"",
             ours: show(g, 3, ""),
-            verdict: match g {
-                Some(x) if x >= 0.5 => Verdict::Reproduced,
-                _ => Verdict::NotReproduced,
-            },
+            verdict: verdict(g, &|x| x >= 0.5),
             note: "reproduced if ≥ 0.5".into(),
         });
         for (key, what, paper) in [
@@ -527,10 +524,7 @@ fn glance_rows(dir: &Path) -> Vec<Glance> {
                 what: what.into(),
                 paper,
                 ours: show(e, 0, ""),
-                verdict: match e {
-                    Some(x) if x <= 400.0 => Verdict::Reproduced,
-                    _ => Verdict::NotReproduced,
-                },
+                verdict: verdict(e, &|x| x <= 400.0),
                 note: "reproduced if by episode 400; — : never".into(),
             });
         }
@@ -549,7 +543,7 @@ fn glance_rows(dir: &Path) -> Vec<Glance> {
                     ""
                 )
             ),
-            verdict: units.map_or(Verdict::NotReproduced, |x| within2(x, 138.32)),
+            verdict: within2(units, 138.32),
             note: "within a factor 2 (already past it in fewer episodes)".into(),
         });
         rows.push(Glance {
@@ -597,7 +591,7 @@ fn glance_rows(dir: &Path) -> Vec<Glance> {
                 what: what.into(),
                 paper,
                 ours: show(x, 0, ""),
-                verdict: x.map_or(Verdict::NotReproduced, |x| within2(x, pn)),
+                verdict: within2(x, pn),
                 note: "within a factor 2; our simulated corridors, not the paper's building".into(),
             });
         }
@@ -696,10 +690,7 @@ fn glance(dir: &Path) -> String {
 
 /// The outcome's line on what we do beyond the paper, from the results present.
 fn beyond(dir: &Path) -> String {
-    let read = |name: &str| -> Option<serde_json::Value> {
-        let text = std::fs::read_to_string(dir.join(name).join("results.json")).ok()?;
-        serde_json::from_str(&text).ok()
-    };
+    let read = |name: &str| read_results(dir, name);
     let mut parts = Vec::new();
     if let Some(v) = read("pendulum")
         && let (Some(i), Some(d)) = (

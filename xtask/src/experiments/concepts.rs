@@ -217,36 +217,22 @@ pub fn figure(r: &Results, path: &Path) -> Result<(), String> {
             }
             // IGMN: one colour per automatic label (the paper's symbols stand for its named
             // concepts); ARAVQ and k-means: one per class.
+            let label_names: Vec<(String, usize)> = if m == 0 {
+                label_counts(run)
+            } else {
+                Vec::new()
+            };
             let seq: Vec<usize> = if m == 0 {
-                let labels: Vec<&str> = run.concepts.iter().map(|c| c.label.as_str()).collect();
-                let mut names: Vec<&str> = Vec::new();
-                for l in &labels {
-                    if !names.contains(l) {
-                        names.push(l);
-                    }
-                }
                 seq.iter()
                     .map(|&k| {
-                        labels
+                        run.concepts
                             .get(k)
-                            .and_then(|l| names.iter().position(|n| n == l))
+                            .and_then(|c| label_names.iter().position(|(n, _)| *n == c.label))
                             .unwrap_or(usize::MAX)
                     })
                     .collect()
             } else {
                 seq
-            };
-            let label_names: Vec<(String, usize)> = if m == 0 {
-                let mut names: Vec<(String, usize)> = Vec::new();
-                for c in &run.concepts {
-                    match names.iter_mut().find(|(n, _)| *n == c.label) {
-                        Some(e) => e.1 += 1,
-                        None => names.push((c.label.clone(), 1)),
-                    }
-                }
-                names
-            } else {
-                Vec::new()
             };
             let n_classes = seq
                 .iter()
@@ -408,13 +394,7 @@ pub fn report(r: &Results, figure: &str) -> String {
         s.push_str(&format!("- {n}: {na} / {ca}; {nb} / {cb}\n"));
     }
     let tally = |w: &WorldRun| {
-        let mut m: Vec<(String, usize)> = Vec::new();
-        for c in &w.concepts {
-            match m.iter_mut().find(|(l, _)| *l == c.label) {
-                Some(e) => e.1 += 1,
-                None => m.push((c.label.clone(), 1)),
-            }
-        }
+        let mut m = label_counts(w);
         m.sort_by_key(|e| std::cmp::Reverse(e.1));
         m.iter()
             .map(|(l, n)| format!("{l} ×{n}"))
@@ -439,12 +419,22 @@ pub fn report(r: &Results, figure: &str) -> String {
     s
 }
 
+/// Each automatic label among a world's concepts with how many concepts carry it, in order of
+/// first appearance.
+fn label_counts(run: &WorldRun) -> Vec<(String, usize)> {
+    let mut m: Vec<(String, usize)> = Vec::new();
+    for c in &run.concepts {
+        match m.iter_mut().find(|(l, _)| *l == c.label) {
+            Some(e) => e.1 += 1,
+            None => m.push((c.label.clone(), 1)),
+        }
+    }
+    m
+}
+
 /// Distinct automatic labels among a world's concepts.
 fn distinct(run: &WorldRun) -> usize {
-    let mut v: Vec<&str> = run.concepts.iter().map(|c| c.label.as_str()).collect();
-    v.sort_unstable();
-    v.dedup();
-    v.len()
+    label_counts(run).len()
 }
 
 /// The measured explanation of the counts.
