@@ -13,9 +13,35 @@
 pub(crate) fn sym_matvec(m: &[f64], x: &[f64], out: &mut [f64]) {
     let n = x.len();
     debug_assert_eq!(m.len(), n * n);
-    if n == 0 {
-        return;
+    macro_rules! fixed {
+        ($($k:literal)*) => {
+            match n {
+                0 => {}
+                $($k => sym_matvec_n::<$k>(m, x, out),)*
+                _ => sym_matvec_any(m, x, out),
+            }
+        };
     }
+    fixed!(1 2 3 4 5 6 7 8 9 10 11 12);
+}
+
+/// [`sym_matvec`] at a dimension known at compile time: the sums stay in registers (the general
+/// loop stores and reloads `out` between rows, a chain of store-to-load latencies that dominates
+/// at D = 2…12). The same operations in the same order, so the same bits.
+#[inline(always)]
+fn sym_matvec_n<const N: usize>(m: &[f64], x: &[f64], out: &mut [f64]) {
+    let (m, x) = (&m[..N * N], &x[..N]);
+    let mut acc = [0.0f64; N];
+    for (row, &xj) in m.chunks_exact(N).zip(x) {
+        for (o, &a) in acc.iter_mut().zip(row) {
+            *o += a * xj;
+        }
+    }
+    out[..N].copy_from_slice(&acc);
+}
+
+fn sym_matvec_any(m: &[f64], x: &[f64], out: &mut [f64]) {
+    let n = x.len();
     let out = &mut out[..n];
     out.iter_mut().for_each(|o| *o = 0.0);
     for (row, &xj) in m.chunks_exact(n).zip(x) {
@@ -23,6 +49,152 @@ pub(crate) fn sym_matvec(m: &[f64], x: &[f64], out: &mut [f64]) {
             *o += a * xj;
         }
     }
+}
+
+/// Fused scoring at small dimension: `e = z − μ`, `u = Λ·e` ([`sym_matvec`]) and returns
+/// `eᵀu` ([`dot`]), with e and u written out — the same operations in the same order as the
+/// separate loops, so the same bits, with e and u kept in registers between them. `None` when
+/// the dimension is above 12 (the caller runs the loops).
+#[inline]
+pub(crate) fn score_small(
+    z: &[f64],
+    mean: &[f64],
+    m: &[f64],
+    e: &mut [f64],
+    u: &mut [f64],
+) -> Option<f64> {
+    #[inline(always)]
+    fn fixed<const N: usize>(
+        z: &[f64],
+        mean: &[f64],
+        m: &[f64],
+        e: &mut [f64],
+        u: &mut [f64],
+    ) -> f64 {
+        let ev = diff_n::<N>(z, mean);
+        let mut uv = [0.0f64; N];
+        for (row, &xj) in m[..N * N].chunks_exact(N).zip(&ev) {
+            for (o, &a) in uv.iter_mut().zip(row) {
+                *o += a * xj;
+            }
+        }
+        e[..N].copy_from_slice(&ev);
+        u[..N].copy_from_slice(&uv);
+        dot_n(&ev, &uv)
+    }
+    macro_rules! fixed {
+        ($($k:literal)*) => {
+            match z.len() {
+                $($k => Some(fixed::<$k>(z, mean, m, e, u)),)*
+                _ => None,
+            }
+        };
+    }
+    fixed!(1 2 3 4 5 6 7 8 9 10 11 12)
+}
+
+/// [`score_small`] after the deferred step `Λ ← (Λ − σ·v vᵀ)·scale`, taken in the same pass
+/// ([`rank_one_scaled_matvec`]'s arithmetic).
+#[inline]
+pub(crate) fn score_small_pending(
+    z: &[f64],
+    mean: &[f64],
+    m: &mut [f64],
+    (sigma, scale, v): (f64, f64, &[f64]),
+    e: &mut [f64],
+    u: &mut [f64],
+) -> Option<f64> {
+    #[inline(always)]
+    fn fixed<const N: usize>(
+        z: &[f64],
+        mean: &[f64],
+        m: &mut [f64],
+        (sigma, scale, v): (f64, f64, &[f64]),
+        e: &mut [f64],
+        u: &mut [f64],
+    ) -> f64 {
+        let ev = diff_n::<N>(z, mean);
+        let mut uv = [0.0f64; N];
+        let v = &v[..N];
+        for ((row, &vi), &xi) in m[..N * N].chunks_exact_mut(N).zip(v).zip(&ev) {
+            let svi = sigma * vi;
+            for ((a, &vj), o) in row.iter_mut().zip(v).zip(uv.iter_mut()) {
+                *a = (*a - svi * vj) * scale;
+                *o += *a * xi;
+            }
+        }
+        e[..N].copy_from_slice(&ev);
+        u[..N].copy_from_slice(&uv);
+        dot_n(&ev, &uv)
+    }
+    macro_rules! fixed {
+        ($($k:literal)*) => {
+            match z.len() {
+                $($k => Some(fixed::<$k>(z, mean, m, (sigma, scale, v), e, u)),)*
+                _ => None,
+            }
+        };
+    }
+    fixed!(1 2 3 4 5 6 7 8 9 10 11 12)
+}
+
+/// `z − μ` as an array.
+#[inline(always)]
+fn diff_n<const N: usize>(z: &[f64], mean: &[f64]) -> [f64; N] {
+    let mut ev = [0.0f64; N];
+    for ((o, &zi), &mi) in ev.iter_mut().zip(&z[..N]).zip(&mean[..N]) {
+        *o = zi - mi;
+    }
+    ev
+}
+
+/// [`dot`] at a compile-time length, in `dot`'s order: eight lanes over the full chunks of 8,
+/// a tail, then the fixed tree (same bits).
+#[inline(always)]
+fn dot_n<const N: usize>(a: &[f64; N], b: &[f64; N]) -> f64 {
+    let mut s = [0.0f64; 8];
+    for c in 0..N / 8 {
+        for l in 0..8 {
+            s[l] += a[c * 8 + l] * b[c * 8 + l];
+        }
+    }
+    let mut tail = 0.0;
+    for i in N / 8 * 8..N {
+        tail += a[i] * b[i];
+    }
+    ((s[0] + s[4]) + (s[1] + s[5])) + ((s[2] + s[6]) + (s[3] + s[7])) + tail
+}
+
+/// `acc = Σ_j w_j · v_j` over the pairs in order (`acc` zeroed first; v_j at least `acc.len()`
+/// long): the posterior-weighted mean of the components' means. Fixed order, j ascending, with
+/// the sums kept in registers at D ≤ 12 (same bits as the general loop).
+#[inline]
+pub(crate) fn weighted_sum<'a>(pairs: impl Iterator<Item = (&'a [f64], f64)>, acc: &mut [f64]) {
+    fn fixed<'a, const N: usize>(pairs: impl Iterator<Item = (&'a [f64], f64)>, out: &mut [f64]) {
+        let mut acc = [0.0f64; N];
+        for (v, w) in pairs {
+            for (a, &x) in acc.iter_mut().zip(&v[..N]) {
+                *a += w * x;
+            }
+        }
+        out[..N].copy_from_slice(&acc);
+    }
+    macro_rules! fixed {
+        ($($k:literal)*) => {
+            match acc.len() {
+                $($k => fixed::<$k>(pairs, acc),)*
+                _ => {
+                    acc.iter_mut().for_each(|a| *a = 0.0);
+                    for (v, w) in pairs {
+                        for (a, &x) in acc.iter_mut().zip(v) {
+                            *a += w * x;
+                        }
+                    }
+                }
+            }
+        };
+    }
+    fixed!(1 2 3 4 5 6 7 8 9 10 11 12);
 }
 
 /// Dot product with eight independent accumulators (two AVX2 registers in flight, so the loop is
@@ -77,15 +249,47 @@ pub(crate) fn rank_one_scaled_matvec(
 ) {
     let n = v.len();
     debug_assert_eq!(m.len(), n * n);
-    let out = &mut out[..n];
-    out.iter_mut().for_each(|o| *o = 0.0);
-    for ((row, &vi), &xi) in m.chunks_exact_mut(n).zip(v).zip(x) {
+    macro_rules! fixed {
+        ($($k:literal)*) => {
+            match n {
+                $($k => rank_one_scaled_matvec_n::<$k>(m, v, sigma, scale, x, out),)*
+                _ => {
+                    let out = &mut out[..n];
+                    out.iter_mut().for_each(|o| *o = 0.0);
+                    for ((row, &vi), &xi) in m.chunks_exact_mut(n).zip(v).zip(x) {
+                        let svi = sigma * vi;
+                        for ((a, &vj), o) in row.iter_mut().zip(v).zip(out.iter_mut()) {
+                            *a = (*a - svi * vj) * scale;
+                            *o += *a * xi;
+                        }
+                    }
+                }
+            }
+        };
+    }
+    fixed!(1 2 3 4 5 6 7 8 9 10 11 12);
+}
+
+/// [`rank_one_scaled_matvec`] at a compile-time dimension (sums in registers, same bits).
+#[inline(always)]
+fn rank_one_scaled_matvec_n<const N: usize>(
+    m: &mut [f64],
+    v: &[f64],
+    sigma: f64,
+    scale: f64,
+    x: &[f64],
+    out: &mut [f64],
+) {
+    let (m, v, x) = (&mut m[..N * N], &v[..N], &x[..N]);
+    let mut acc = [0.0f64; N];
+    for ((row, &vi), &xi) in m.chunks_exact_mut(N).zip(v).zip(x) {
         let svi = sigma * vi;
-        for ((a, &vj), o) in row.iter_mut().zip(v).zip(out.iter_mut()) {
+        for ((a, &vj), o) in row.iter_mut().zip(v).zip(acc.iter_mut()) {
             *a = (*a - svi * vj) * scale;
             *o += *a * xi;
         }
     }
+    out[..N].copy_from_slice(&acc);
 }
 
 /// In-place lower Cholesky factorisation of a symmetric positive-definite matrix (row-major).
@@ -533,6 +737,93 @@ pub(crate) fn floor_covariance(c: &mut [f64], n: usize, floor: &[f64]) -> bool {
         }
     }
     true
+}
+
+#[cfg(test)]
+mod small_kernel_tests {
+    use super::*;
+
+    /// Values with all kinds of rounding (no exact sums), signs mixed.
+    fn vals(n: usize, seed: u64) -> Vec<f64> {
+        let mut x = seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1;
+        (0..n)
+            .map(|_| {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                (x >> 11) as f64 / (1u64 << 53) as f64 * 6.0 - 3.0
+            })
+            .collect()
+    }
+
+    fn same(a: &[f64], b: &[f64]) -> bool {
+        a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+    }
+
+    #[test]
+    fn the_fixed_size_kernels_give_the_general_loops_bits() {
+        for n in 1..=14 {
+            for seed in 0..20u64 {
+                let m = vals(n * n, seed);
+                let (z, mean, v) = (
+                    vals(n, seed + 100),
+                    vals(n, seed + 200),
+                    vals(n, seed + 300),
+                );
+                // u = Λe.
+                let e: Vec<f64> = z.iter().zip(&mean).map(|(a, b)| a - b).collect();
+                let (mut u1, mut u2) = (vec![0.0; n], vec![0.0; n]);
+                sym_matvec(&m, &e, &mut u1);
+                sym_matvec_any(&m, &e, &mut u2);
+                assert!(same(&u1, &u2), "sym_matvec, n = {n}");
+                // The fused score: e, u and eᵀu.
+                let (mut e3, mut u3) = (vec![0.0; n], vec![0.0; n]);
+                match score_small(&z, &mean, &m, &mut e3, &mut u3) {
+                    Some(q) => {
+                        assert!(same(&e3, &e) && same(&u3, &u2), "score_small, n = {n}");
+                        assert_eq!(q.to_bits(), dot(&e, &u2).to_bits(), "q, n = {n}");
+                    }
+                    None => assert!(n > 12),
+                }
+                // The fused score after the deferred rank-one step.
+                let (mut m1, mut m2) = (m.clone(), m.clone());
+                let (sigma, scale) = (if seed % 2 == 0 { 1.0 } else { -1.0 }, 1.0 / 0.97);
+                rank_one_scaled(&mut m1, &v, sigma, scale);
+                let mut u4 = vec![0.0; n];
+                sym_matvec_any(&m1, &e, &mut u4);
+                let (mut e5, mut u5) = (vec![0.0; n], vec![0.0; n]);
+                match score_small_pending(&z, &mean, &mut m2, (sigma, scale, &v), &mut e5, &mut u5)
+                {
+                    Some(q) => {
+                        assert!(same(&m1, &m2) && same(&u5, &u4), "pending, n = {n}");
+                        assert_eq!(q.to_bits(), dot(&e, &u4).to_bits());
+                    }
+                    None => assert!(n > 12),
+                }
+                let (mut m6, mut u6) = (m.clone(), vec![0.0; n]);
+                rank_one_scaled_matvec(&mut m6, &v, sigma, scale, &e, &mut u6);
+                assert!(
+                    same(&m6, &m1) && same(&u6, &u4),
+                    "rank_one_scaled_matvec, n = {n}"
+                );
+                // The posterior-weighted mean.
+                let rows: Vec<Vec<f64>> = (0..7).map(|j| vals(n, seed * 7 + j)).collect();
+                let w = vals(7, seed + 400);
+                let mut acc = vec![0.0; n];
+                weighted_sum(
+                    rows.iter().map(|r| r.as_slice()).zip(w.iter().copied()),
+                    &mut acc,
+                );
+                let mut want = vec![0.0; n];
+                for (r, &wj) in rows.iter().zip(&w) {
+                    for (a, &x) in want.iter_mut().zip(r) {
+                        *a += wj * x;
+                    }
+                }
+                assert!(same(&acc, &want), "weighted_sum, n = {n}");
+            }
+        }
+    }
 }
 
 #[cfg(test)]

@@ -128,7 +128,7 @@ pub fn match_blobs(local: &[Blob], global: &[Blob], gate: f64) -> Vec<Option<usi
 /// only at the blobs of the point's cell gives the same matches as scanning all of them.
 struct Index {
     cell: f64,
-    cells: std::collections::HashMap<(i64, i64), Vec<usize>>,
+    cells: crate::cellhash::CellMap<(i64, i64), Vec<usize>>,
     /// Blobs whose box spans too many cells to file: checked for every point.
     big: Vec<usize>,
 }
@@ -143,7 +143,7 @@ impl Index {
             .collect();
         half.sort_by(f64::total_cmp);
         let cell = half.get(half.len() / 2).copied().unwrap_or(1.0).max(0.25);
-        let mut cells: std::collections::HashMap<(i64, i64), Vec<usize>> = Default::default();
+        let mut cells: crate::cellhash::CellMap<(i64, i64), Vec<usize>> = Default::default();
         let mut big = Vec::new();
         for (j, b) in blobs.iter().enumerate() {
             let (hx, hy) = ((gate * b.cov[0]).sqrt(), (gate * b.cov[3]).sqrt());

@@ -31,6 +31,7 @@
 
 pub mod align;
 mod carmen;
+mod cellhash;
 pub mod eval;
 #[cfg(feature = "experiments")]
 pub mod experiments;

@@ -249,13 +249,13 @@ pub struct Cloud {
     pts: Vec<(f64, f64)>,
     normals: Vec<Option<(f64, f64)>>,
     cell: f64,
-    grid: std::collections::HashMap<(i64, i64), Vec<u32>>,
+    grid: crate::cellhash::CellMap<(i64, i64), Vec<u32>>,
 }
 
 impl Cloud {
     /// The cloud of `points` (world frame) with their `normals` (world frame).
     pub fn oriented(points: Vec<(f64, f64)>, normals: Vec<Option<(f64, f64)>>, cell: f64) -> Cloud {
-        let mut grid: std::collections::HashMap<(i64, i64), Vec<u32>> = Default::default();
+        let mut grid: crate::cellhash::CellMap<(i64, i64), Vec<u32>> = Default::default();
         for (i, p) in points.iter().enumerate() {
             let key = ((p.0 / cell).floor() as i64, (p.1 / cell).floor() as i64);
             grid.entry(key).or_default().push(i as u32);

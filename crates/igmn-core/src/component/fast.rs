@@ -28,6 +28,12 @@ impl Component {
     /// update is applied on the fly with the same arithmetic as [`Component::score_fast_mut`].
     #[inline]
     pub fn score_fast(&self, z: &[f64], e: &mut [f64], u: &mut [f64], kernel: Kernel) -> f64 {
+        if self.pending.is_none()
+            && kernel == Kernel::Scalar
+            && let Some(q) = linalg::score_small(z, &self.mean, &self.mat, e, u)
+        {
+            return q;
+        }
         for ((ei, zi), mi) in e.iter_mut().zip(z).zip(&self.mean) {
             *ei = zi - mi;
         }
@@ -62,6 +68,20 @@ impl Component {
         u: &mut [f64],
         kernel: Kernel,
     ) -> f64 {
+        if kernel == Kernel::Scalar
+            && let Some(p) = self.pending
+            && let Some(q) = linalg::score_small_pending(
+                z,
+                &self.mean,
+                &mut self.mat,
+                (p.sigma, p.scale, &self.pending_v),
+                e,
+                u,
+            )
+        {
+            self.pending = None;
+            return q;
+        }
         let Some(p) = self.pending.take() else {
             return self.score_fast(z, e, u, kernel);
         };

@@ -33,12 +33,13 @@ impl Igmn {
                 if !per_region {
                     // ẑ is the posterior-weighted mean Σ_j p(j|z) μ_j.
                     let zhat = &mut self.scratch.zhat[..d];
-                    zhat.iter_mut().for_each(|v| *v = 0.0);
-                    for (c, &p) in self.comps.iter().zip(&self.scratch.post[..k]) {
-                        for (zh, m) in zhat.iter_mut().zip(&c.mean) {
-                            *zh += p * m;
-                        }
-                    }
+                    crate::linalg::weighted_sum(
+                        self.comps
+                            .iter()
+                            .zip(&self.scratch.post[..k])
+                            .map(|(c, &p)| (c.mean.as_slice(), p)),
+                        zhat,
+                    );
                     return Ok(match dims {
                         None => max_scaled_error(zhat, z, range),
                         // Only the chosen regions' error counts.
