@@ -129,7 +129,7 @@ const EXPERIMENTS: &[Experiment] = &[
     Experiment {
         name: "readings",
         about: "one reading of the learning rule: a grid of readings on the cheap form of the paper's six counts",
-        full_s: 330,
+        full_s: 345,
         quick_s: 30,
         run: readings,
     },
@@ -150,14 +150,14 @@ const EXPERIMENTS: &[Experiment] = &[
     Experiment {
         name: "soccer",
         about: "robot soccer: lead the ball into the goal from 8 sonars, 30 seeds x 1000 episodes (paper Figs. 7-8)",
-        full_s: 2070,
+        full_s: 2045,
         quick_s: 7,
         run: soccer,
     },
     Experiment {
         name: "mapping",
         about: "feature-based mapping: simulated laser and sonar loops, the Intel lab log (paper Figs. 11-16), igmn map on four CARMEN logs",
-        full_s: 80,
+        full_s: 55,
         quick_s: 45,
         run: mapping,
     },
