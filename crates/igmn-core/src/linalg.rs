@@ -6,6 +6,23 @@
 //! They also use no fused multiply-add and no runtime CPU dispatch, so results are bit-identical
 //! across machines, which faer does not promise for its SIMD paths.
 
+/// Runs `$body` with the const `$N` bound to the dimension `$n` when it is 1…12 (the kernels'
+/// fixed-size versions, whose sums stay in registers), `$fallback` otherwise.
+macro_rules! small_dim {
+    ($n:expr, $N:ident => $body:expr, _ => $fallback:expr) => {
+        small_dim!(@arms $n, $N, $body, $fallback, 1 2 3 4 5 6 7 8 9 10 11 12)
+    };
+    (@arms $n:expr, $N:ident, $body:expr, $fallback:expr, $($k:literal)*) => {
+        match $n {
+            $($k => {
+                const $N: usize = $k;
+                $body
+            })*
+            _ => $fallback,
+        }
+    };
+}
+
 /// `out = m · x` for a symmetric `n × n` matrix `m` (row-major), as a sum of scaled rows
 /// (row j = column j by symmetry): no horizontal reductions, so it vectorises along the rows
 /// even at small n. Fixed order: out_i = Σ_j m_ji x_j, j ascending.
@@ -13,42 +30,57 @@
 pub(crate) fn sym_matvec(m: &[f64], x: &[f64], out: &mut [f64]) {
     let n = x.len();
     debug_assert_eq!(m.len(), n * n);
-    macro_rules! fixed {
-        ($($k:literal)*) => {
-            match n {
-                0 => {}
-                $($k => sym_matvec_n::<$k>(m, x, out),)*
-                _ => sym_matvec_any(m, x, out),
-            }
-        };
+    if n == 0 {
+        return;
     }
-    fixed!(1 2 3 4 5 6 7 8 9 10 11 12);
+    small_dim!(n, N => out[..N].copy_from_slice(&matvec_n::<N>(m, &array(x))), _ => {
+        let out = &mut out[..n];
+        out.iter_mut().for_each(|o| *o = 0.0);
+        for (row, &xj) in m.chunks_exact(n).zip(x) {
+            for (o, &a) in out.iter_mut().zip(row) {
+                *o += a * xj;
+            }
+        }
+    });
 }
 
 /// [`sym_matvec`] at a dimension known at compile time: the sums stay in registers (the general
 /// loop stores and reloads `out` between rows, a chain of store-to-load latencies that dominates
 /// at D = 2…12). The same operations in the same order, so the same bits.
 #[inline(always)]
-fn sym_matvec_n<const N: usize>(m: &[f64], x: &[f64], out: &mut [f64]) {
-    let (m, x) = (&m[..N * N], &x[..N]);
+fn matvec_n<const N: usize>(m: &[f64], x: &[f64; N]) -> [f64; N] {
     let mut acc = [0.0f64; N];
-    for (row, &xj) in m.chunks_exact(N).zip(x) {
+    for (row, &xj) in m[..N * N].chunks_exact(N).zip(x) {
         for (o, &a) in acc.iter_mut().zip(row) {
             *o += a * xj;
         }
     }
-    out[..N].copy_from_slice(&acc);
+    acc
 }
 
-fn sym_matvec_any(m: &[f64], x: &[f64], out: &mut [f64]) {
-    let n = x.len();
-    let out = &mut out[..n];
-    out.iter_mut().for_each(|o| *o = 0.0);
-    for (row, &xj) in m.chunks_exact(n).zip(x) {
-        for (o, &a) in out.iter_mut().zip(row) {
-            *o += a * xj;
+/// [`rank_one_scaled_matvec`] at a compile-time dimension (sums in registers, same bits).
+#[inline(always)]
+fn rank_one_matvec_n<const N: usize>(
+    m: &mut [f64],
+    (sigma, scale, v): (f64, f64, &[f64]),
+    x: &[f64; N],
+) -> [f64; N] {
+    let v = &v[..N];
+    let mut acc = [0.0f64; N];
+    for ((row, &vi), &xi) in m[..N * N].chunks_exact_mut(N).zip(v).zip(x) {
+        let svi = sigma * vi;
+        for ((a, &vj), o) in row.iter_mut().zip(v).zip(acc.iter_mut()) {
+            *a = (*a - svi * vj) * scale;
+            *o += *a * xi;
         }
     }
+    acc
+}
+
+/// The first N values of `x` as an array.
+#[inline(always)]
+fn array<const N: usize>(x: &[f64]) -> [f64; N] {
+    std::array::from_fn(|i| x[i])
 }
 
 /// Fused scoring at small dimension: `e = z − μ`, `u = Λ·e` ([`sym_matvec`]) and returns
@@ -63,34 +95,10 @@ pub(crate) fn score_small(
     e: &mut [f64],
     u: &mut [f64],
 ) -> Option<f64> {
-    #[inline(always)]
-    fn fixed<const N: usize>(
-        z: &[f64],
-        mean: &[f64],
-        m: &[f64],
-        e: &mut [f64],
-        u: &mut [f64],
-    ) -> f64 {
+    small_dim!(z.len(), N => {
         let ev = diff_n::<N>(z, mean);
-        let mut uv = [0.0f64; N];
-        for (row, &xj) in m[..N * N].chunks_exact(N).zip(&ev) {
-            for (o, &a) in uv.iter_mut().zip(row) {
-                *o += a * xj;
-            }
-        }
-        e[..N].copy_from_slice(&ev);
-        u[..N].copy_from_slice(&uv);
-        dot_n(&ev, &uv)
-    }
-    macro_rules! fixed {
-        ($($k:literal)*) => {
-            match z.len() {
-                $($k => Some(fixed::<$k>(z, mean, m, e, u)),)*
-                _ => None,
-            }
-        };
-    }
-    fixed!(1 2 3 4 5 6 7 8 9 10 11 12)
+        Some(write_and_dot(&ev, &matvec_n::<N>(m, &ev), e, u))
+    }, _ => None)
 }
 
 /// [`score_small`] after the deferred step `Λ ← (Λ − σ·v vᵀ)·scale`, taken in the same pass
@@ -100,52 +108,33 @@ pub(crate) fn score_small_pending(
     z: &[f64],
     mean: &[f64],
     m: &mut [f64],
-    (sigma, scale, v): (f64, f64, &[f64]),
+    pending: (f64, f64, &[f64]),
     e: &mut [f64],
     u: &mut [f64],
 ) -> Option<f64> {
-    #[inline(always)]
-    fn fixed<const N: usize>(
-        z: &[f64],
-        mean: &[f64],
-        m: &mut [f64],
-        (sigma, scale, v): (f64, f64, &[f64]),
-        e: &mut [f64],
-        u: &mut [f64],
-    ) -> f64 {
+    small_dim!(z.len(), N => {
         let ev = diff_n::<N>(z, mean);
-        let mut uv = [0.0f64; N];
-        let v = &v[..N];
-        for ((row, &vi), &xi) in m[..N * N].chunks_exact_mut(N).zip(v).zip(&ev) {
-            let svi = sigma * vi;
-            for ((a, &vj), o) in row.iter_mut().zip(v).zip(uv.iter_mut()) {
-                *a = (*a - svi * vj) * scale;
-                *o += *a * xi;
-            }
-        }
-        e[..N].copy_from_slice(&ev);
-        u[..N].copy_from_slice(&uv);
-        dot_n(&ev, &uv)
-    }
-    macro_rules! fixed {
-        ($($k:literal)*) => {
-            match z.len() {
-                $($k => Some(fixed::<$k>(z, mean, m, (sigma, scale, v), e, u)),)*
-                _ => None,
-            }
-        };
-    }
-    fixed!(1 2 3 4 5 6 7 8 9 10 11 12)
+        Some(write_and_dot(&ev, &rank_one_matvec_n::<N>(m, pending, &ev), e, u))
+    }, _ => None)
+}
+
+/// Writes e and u out and returns eᵀu in [`dot`]'s order.
+#[inline(always)]
+fn write_and_dot<const N: usize>(
+    ev: &[f64; N],
+    uv: &[f64; N],
+    e: &mut [f64],
+    u: &mut [f64],
+) -> f64 {
+    e[..N].copy_from_slice(ev);
+    u[..N].copy_from_slice(uv);
+    dot_n(ev, uv)
 }
 
 /// `z − μ` as an array.
 #[inline(always)]
 fn diff_n<const N: usize>(z: &[f64], mean: &[f64]) -> [f64; N] {
-    let mut ev = [0.0f64; N];
-    for ((o, &zi), &mi) in ev.iter_mut().zip(&z[..N]).zip(&mean[..N]) {
-        *o = zi - mi;
-    }
-    ev
+    std::array::from_fn(|i| z[i] - mean[i])
 }
 
 /// [`dot`] at a compile-time length, in `dot`'s order: eight lanes over the full chunks of 8,
@@ -170,31 +159,22 @@ fn dot_n<const N: usize>(a: &[f64; N], b: &[f64; N]) -> f64 {
 /// the sums kept in registers at D ≤ 12 (same bits as the general loop).
 #[inline]
 pub(crate) fn weighted_sum<'a>(pairs: impl Iterator<Item = (&'a [f64], f64)>, acc: &mut [f64]) {
-    fn fixed<'a, const N: usize>(pairs: impl Iterator<Item = (&'a [f64], f64)>, out: &mut [f64]) {
-        let mut acc = [0.0f64; N];
+    small_dim!(acc.len(), N => {
+        let mut sum = [0.0f64; N];
         for (v, w) in pairs {
-            for (a, &x) in acc.iter_mut().zip(&v[..N]) {
+            for (a, &x) in sum.iter_mut().zip(&v[..N]) {
                 *a += w * x;
             }
         }
-        out[..N].copy_from_slice(&acc);
-    }
-    macro_rules! fixed {
-        ($($k:literal)*) => {
-            match acc.len() {
-                $($k => fixed::<$k>(pairs, acc),)*
-                _ => {
-                    acc.iter_mut().for_each(|a| *a = 0.0);
-                    for (v, w) in pairs {
-                        for (a, &x) in acc.iter_mut().zip(v) {
-                            *a += w * x;
-                        }
-                    }
-                }
+        acc.copy_from_slice(&sum);
+    }, _ => {
+        acc.iter_mut().for_each(|a| *a = 0.0);
+        for (v, w) in pairs {
+            for (a, &x) in acc.iter_mut().zip(v) {
+                *a += w * x;
             }
-        };
-    }
-    fixed!(1 2 3 4 5 6 7 8 9 10 11 12);
+        }
+    });
 }
 
 /// Dot product with eight independent accumulators (two AVX2 registers in flight, so the loop is
@@ -249,47 +229,19 @@ pub(crate) fn rank_one_scaled_matvec(
 ) {
     let n = v.len();
     debug_assert_eq!(m.len(), n * n);
-    macro_rules! fixed {
-        ($($k:literal)*) => {
-            match n {
-                $($k => rank_one_scaled_matvec_n::<$k>(m, v, sigma, scale, x, out),)*
-                _ => {
-                    let out = &mut out[..n];
-                    out.iter_mut().for_each(|o| *o = 0.0);
-                    for ((row, &vi), &xi) in m.chunks_exact_mut(n).zip(v).zip(x) {
-                        let svi = sigma * vi;
-                        for ((a, &vj), o) in row.iter_mut().zip(v).zip(out.iter_mut()) {
-                            *a = (*a - svi * vj) * scale;
-                            *o += *a * xi;
-                        }
-                    }
-                }
+    small_dim!(n, N => {
+        out[..N].copy_from_slice(&rank_one_matvec_n::<N>(m, (sigma, scale, v), &array(x)))
+    }, _ => {
+        let out = &mut out[..n];
+        out.iter_mut().for_each(|o| *o = 0.0);
+        for ((row, &vi), &xi) in m.chunks_exact_mut(n).zip(v).zip(x) {
+            let svi = sigma * vi;
+            for ((a, &vj), o) in row.iter_mut().zip(v).zip(out.iter_mut()) {
+                *a = (*a - svi * vj) * scale;
+                *o += *a * xi;
             }
-        };
-    }
-    fixed!(1 2 3 4 5 6 7 8 9 10 11 12);
-}
-
-/// [`rank_one_scaled_matvec`] at a compile-time dimension (sums in registers, same bits).
-#[inline(always)]
-fn rank_one_scaled_matvec_n<const N: usize>(
-    m: &mut [f64],
-    v: &[f64],
-    sigma: f64,
-    scale: f64,
-    x: &[f64],
-    out: &mut [f64],
-) {
-    let (m, v, x) = (&mut m[..N * N], &v[..N], &x[..N]);
-    let mut acc = [0.0f64; N];
-    for ((row, &vi), &xi) in m.chunks_exact_mut(N).zip(v).zip(x) {
-        let svi = sigma * vi;
-        for ((a, &vj), o) in row.iter_mut().zip(v).zip(acc.iter_mut()) {
-            *a = (*a - svi * vj) * scale;
-            *o += *a * xi;
         }
-    }
-    out[..N].copy_from_slice(&acc);
+    });
 }
 
 /// In-place lower Cholesky factorisation of a symmetric positive-definite matrix (row-major).
@@ -754,6 +706,18 @@ mod small_kernel_tests {
                 (x >> 11) as f64 / (1u64 << 53) as f64 * 6.0 - 3.0
             })
             .collect()
+    }
+
+    /// The general loop of [`sym_matvec`], the reference the fixed-size versions must match.
+    fn sym_matvec_any(m: &[f64], x: &[f64], out: &mut [f64]) {
+        let n = x.len();
+        let out = &mut out[..n];
+        out.iter_mut().for_each(|o| *o = 0.0);
+        for (row, &xj) in m.chunks_exact(n).zip(x) {
+            for (o, &a) in out.iter_mut().zip(row) {
+                *o += a * xj;
+            }
+        }
     }
 
     fn same(a: &[f64], b: &[f64]) -> bool {
