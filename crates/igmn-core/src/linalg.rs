@@ -44,6 +44,30 @@ pub(crate) fn sym_matvec(m: &[f64], x: &[f64], out: &mut [f64]) {
     });
 }
 
+/// `out = Σ_k coef_k · m_{rows_k, ·}` for a row-major matrix `m` with rows of `n` values: a
+/// combination of rows (for a symmetric `m`, the product of its columns `rows` with `coef`),
+/// vectorised along the row, with the sums in registers for n ≤ 12.
+#[inline]
+pub(crate) fn row_combination(m: &[f64], n: usize, rows: &[usize], coef: &[f64], out: &mut [f64]) {
+    small_dim!(n, N => {
+        let mut acc = [0.0f64; N];
+        for (&r, &c) in rows.iter().zip(coef) {
+            for (o, &a) in acc.iter_mut().zip(&m[r * N..(r + 1) * N]) {
+                *o += a * c;
+            }
+        }
+        out[..N].copy_from_slice(&acc);
+    }, _ => {
+        let out = &mut out[..n];
+        out.iter_mut().for_each(|o| *o = 0.0);
+        for (&r, &c) in rows.iter().zip(coef) {
+            for (o, &a) in out.iter_mut().zip(&m[r * n..(r + 1) * n]) {
+                *o += a * c;
+            }
+        }
+    })
+}
+
 /// [`sym_matvec`] at a dimension known at compile time: the sums stay in registers (the general
 /// loop stores and reloads `out` between rows, a chain of store-to-load latencies that dominates
 /// at D = 2…12). The same operations in the same order, so the same bits.
@@ -273,6 +297,63 @@ pub(crate) fn cholesky_in_place(m: &mut [f64], n: usize) -> bool {
     true
 }
 
+/// bᵀM⁻¹b for a small symmetric positive-definite `m` (n × n, row-major, n ≤ 4), by LDLᵀ
+/// without square roots. `None` when a pivot is not positive (not numerically definite).
+pub(crate) fn inv_quad(m: &[f64], b: &[f64], n: usize) -> Option<f64> {
+    debug_assert!(n <= 4 && m.len() >= n * n && b.len() >= n);
+    let pos = |d: f64| d > 0.0 && d.is_finite();
+    if n == 3 {
+        // Unrolled (two actions and the target: the usual case).
+        let (a00, a10, a11, a20, a21, a22) = (m[0], m[3], m[4], m[6], m[7], m[8]);
+        if !pos(a00) {
+            return None;
+        }
+        let i0 = 1.0 / a00;
+        let (l10, l20) = (a10 * i0, a20 * i0);
+        let p1 = a11 - l10 * a10;
+        if !pos(p1) {
+            return None;
+        }
+        let i1 = 1.0 / p1;
+        let l21 = (a21 - l20 * a10) * i1;
+        let p2 = a22 - l20 * a20 - l21 * l21 * p1;
+        if !pos(p2) {
+            return None;
+        }
+        let z0 = b[0];
+        let z1 = b[1] - l10 * z0;
+        let z2 = b[2] - l20 * z0 - l21 * z1;
+        return Some(z0 * z0 * i0 + z1 * z1 * i1 + z2 * z2 / p2);
+    }
+    // l[i][k] (k < i) and the pivots; z = L⁻¹b as it goes.
+    let mut l = [[0.0f64; 4]; 4];
+    let mut piv = [0.0f64; 4];
+    let mut z = [0.0f64; 4];
+    let mut q = 0.0;
+    for i in 0..n {
+        for k in 0..i {
+            let mut s = m[i * n + k];
+            for t in 0..k {
+                s -= l[i][t] * l[k][t] * piv[t];
+            }
+            l[i][k] = s / piv[k];
+        }
+        let mut d = m[i * n + i];
+        let mut zi = b[i];
+        for k in 0..i {
+            d -= l[i][k] * l[i][k] * piv[k];
+            zi -= l[i][k] * z[k];
+        }
+        if !pos(d) {
+            return None;
+        }
+        piv[i] = d;
+        z[i] = zi;
+        q += zi * zi / d;
+    }
+    Some(q)
+}
+
 /// `log|A|` from its Cholesky factor `L` (A = L Lᵀ).
 #[inline]
 pub(crate) fn chol_logdet(l: &[f64], n: usize) -> f64 {
@@ -459,6 +540,27 @@ pub(crate) mod faer_kernels {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn inv_quad_is_b_m_inverse_b_and_refuses_an_indefinite_matrix() {
+        for n in 1..=4 {
+            let m = spd(n);
+            let b: Vec<f64> = (0..n).map(|i| 0.5 - i as f64).collect();
+            let inv = spd_inverse(&m, n).unwrap();
+            let want: f64 = (0..n)
+                .map(|i| (0..n).map(|j| b[i] * inv[i * n + j] * b[j]).sum::<f64>())
+                .sum();
+            let got = inv_quad(&m, &b, n).unwrap();
+            assert!(
+                (got - want).abs() <= 1e-12 * want.abs().max(1.0),
+                "n {n}: {got} vs {want}"
+            );
+            // A negative diagonal entry makes it indefinite.
+            let mut bad = m.clone();
+            bad[(n - 1) * n + n - 1] = -1.0;
+            assert_eq!(inv_quad(&bad, &b, n), None, "n {n}");
+        }
+    }
 
     fn spd(n: usize) -> Vec<f64> {
         // A = B Bᵀ + n I with a fixed B.

@@ -451,12 +451,7 @@ impl IgmnAgent {
 
     /// The search of [`Actions::Search`]: every candidate evaluated, in order (the grid, then
     /// the refinements), with its Q̂. The best is the first of largest Q̂.
-    fn search(
-        &self,
-        s: &[f64],
-        levels: usize,
-        refine: usize,
-    ) -> Result<(Vec<Vec<f64>>, Vec<f64>), RlError> {
+    fn search(&self, s: &[f64], levels: usize, refine: usize) -> Result<Search, RlError> {
         let bounds = &self.cfg.action;
         let na = bounds.len();
         let mut cands: Vec<Vec<f64>> = vec![Vec::new()];
@@ -477,7 +472,7 @@ impl IgmnAgent {
         }
         if self.net.is_empty() {
             let q = vec![0.0; cands.len()];
-            return Ok((cands, q));
+            return Ok((cands, q, None));
         }
         // One family for every candidate of this decision.
         let family = self.family(s)?;
@@ -503,7 +498,7 @@ impl IgmnAgent {
                 q.extend(qm);
             }
         }
-        Ok((cands, q))
+        Ok((cands, q, Some(family)))
     }
 
     /// Components added so far (the paper's "units added during learning").
@@ -593,7 +588,7 @@ impl IgmnAgent {
             }
             Actions::Search { levels, refine, .. } => {
                 self.check("state", s, self.cfg.state.len())?;
-                let (c, q) = self.search(s, *levels, *refine)?;
+                let (c, q, _) = self.search(s, *levels, *refine)?;
                 Ok(c[argmax(&q)].clone())
             }
         }
@@ -630,17 +625,25 @@ impl IgmnAgent {
                 refine,
                 exploration,
             } => {
-                let (cands, q) = self.search(s, levels, refine)?;
+                let (mut cands, mut q, family) = self.search(s, levels, refine)?;
                 let pick = match self.exploration_now(exploration) {
                     Exploration::EpsilonGreedy(eps) if self.rng.uniform() < eps => None,
                     Exploration::EpsilonGreedy(_) => Some(argmax(&q)),
                     Exploration::Softmax(tau) => Some(self.softmax_pick(&q, tau)),
                 };
-                let a = match pick {
+                let a: Vec<f64> = match pick {
                     Some(k) => cands[k].clone(),
                     None => {
                         let bounds = self.cfg.action.clone();
-                        bounds.iter().map(|(l, h)| self.rng.range(*l, *h)).collect()
+                        let a: Vec<f64> =
+                            bounds.iter().map(|(l, h)| self.rng.range(*l, *h)).collect();
+                        // Its Q̂ from the same family, for the SARSA target that follows
+                        // (Q-learning's target is the largest over the search alone).
+                        if let (Some(f), Target::Sarsa) = (&family, self.cfg.target) {
+                            q.push(f.recall(&self.net, &a)?);
+                            cands.push(a.clone());
+                        }
+                        a
                     }
                 };
                 self.q_cache = Some(QCache {
@@ -855,6 +858,10 @@ impl IgmnAgent {
         Ok(a)
     }
 }
+
+/// A search's candidates, their Q̂, and the family they were recalled through (`None` for an
+/// empty model).
+type Search = (Vec<Vec<f64>>, Vec<f64>, Option<igmn_core::ScalarFamily>);
 
 /// Index of the largest value (the first on ties; NaN never wins).
 fn argmax(v: &[f64]) -> usize {

@@ -351,6 +351,13 @@ impl Rect {
 
     /// `true` if the rectangle overlaps the segment (with a clearance margin).
     pub fn overlaps_segment(&self, s: &Segment, margin: f64) -> bool {
+        // A segment farther from the centre than the corners (plus the margin) cannot touch:
+        // the cheap test first (with a slack far above rounding), the exact one after.
+        let reach = (self.half_len * self.half_len + self.half_wid * self.half_wid).sqrt()
+            + margin.max(0.0);
+        if s.dist(self.centre) > reach + 1e-9 * (1.0 + reach) {
+            return false;
+        }
         if self.contains(s.a) || self.contains(s.b) {
             return true;
         }
@@ -418,6 +425,22 @@ mod tests {
             c: Vec2::new(1.2, 0.3),
             r: 0.5
         }));
+        // Near a corner (the farthest points from the centre, where the quick distance test
+        // decides): a short segment across the corner's tip overlaps, one just past it does
+        // not, and the margin reaches it.
+        let c = r.corners()[0];
+        let out = c.minus(r.centre).scale(1.0 / c.dist(r.centre));
+        let tangent = Vec2::new(-out.y, out.x).scale(0.1);
+        let across = |d: f64| {
+            let p = c.plus(out.scale(d));
+            Segment {
+                a: p.minus(tangent),
+                b: p.plus(tangent),
+            }
+        };
+        assert!(r.overlaps_segment(&across(-1e-6), 0.0));
+        assert!(!r.overlaps_segment(&across(1e-6), 0.0));
+        assert!(r.overlaps_segment(&across(0.01), 0.02));
         assert!((wrap_angle(3.0 * std::f64::consts::PI) + std::f64::consts::PI).abs() < 1e-12);
     }
 }

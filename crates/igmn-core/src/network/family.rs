@@ -7,7 +7,9 @@
 
 use super::{Igmn, RegionRef};
 use crate::component::LN_2PI;
+use crate::config::Engine;
 use crate::error::{IgmnError, Result, check_vector};
+use crate::linalg;
 
 /// Recalls of a one-value target region from every other value, for candidates that share the
 /// values of the `fixed` regions and differ in those of the `varying` ones; see
@@ -18,24 +20,32 @@ pub struct ScalarFamily {
     generation: u64,
     /// Number of varying values |V|.
     nv: usize,
-    /// Per component (struct of arrays): log p(j) − ½((D − 1) ln 2π + log|C| + ln λ_tt) −
-    /// ½ e_Fᵀ Λ_FF e_F.
-    log_const: Vec<f64>,
-    /// Per component: Λ_VF e_F (|V| each).
-    g: Vec<f64>,
-    /// Per component: Λ_VV (|V| × |V|, row-major).
-    lvv: Vec<f64>,
-    /// Per component: μ_V (|V|).
-    mu_v: Vec<f64>,
-    /// Per component: λ_F · e_F with λ = Λ_{·,t}.
-    lin_f: Vec<f64>,
-    /// Per component: λ_V (|V|).
-    lam_v: Vec<f64>,
-    /// Per component: λ_tt.
-    ltt: Vec<f64>,
-    /// Per component: μ_t.
-    mu_t: Vec<f64>,
+    /// Per component, a record of 4 + 3|V| + |V|² values (offsets below): log p(j) −
+    /// ½((D − 1) ln 2π + log|C| + ln λ_tt) − ½ e_Fᵀ Λ_FF e_F; λ_F · e_F with λ = Λ_{·,t}; λ_tt;
+    /// μ_t; μ_V; g = Λ_VF e_F; λ_V; Λ_VV (row-major). The components are stored in the order
+    /// of `bound`.
+    rec: Vec<f64>,
+    /// Per component: an upper bound of its log weight over every candidate (see
+    /// [`Igmn::scalar_family`]): decreasing over the first `SORTED`, the rest below those.
+    bound: Vec<f64>,
+    /// How far below the largest log weight a component's bound must lie to be skipped:
+    /// 53 ln 2 + ln K, so that the skipped weights sum to less than 2⁻⁵³ of the largest.
+    margin: f64,
 }
+
+/// A pending rank-one update as read: (σ, scale, v); the true precision is (Λ − σ·v vᵀ)·scale.
+type PendingRef<'a> = (f64, f64, &'a [f64]);
+
+/// How many components a family keeps in order of their bound (the rest come after them,
+/// unordered).
+const SORTED: usize = 128;
+
+/// Offsets in a component's record.
+const LOG_CONST: usize = 0;
+const LIN_F: usize = 1;
+const LTT: usize = 2;
+const MU_T: usize = 3;
+const MU_V: usize = 4;
 
 impl Igmn {
     /// Prepares the recall of the one value of region `target` from all other values, for
@@ -43,7 +53,8 @@ impl Igmn {
     /// order given) and whose `varying` regions differ; every region must be in exactly one of
     /// the three lists. O(K·D²) once, then [`ScalarFamily::recall`] costs O(K·|V|²) — the same
     /// estimate as [`Igmn::recall_mean`] of the target given the fixed and varying regions, up
-    /// to rounding.
+    /// to rounding. A recall skips the components whose weight, for any candidate, is provably
+    /// below 2⁻⁵³/K of the largest (docs/algorithm.md §4.3).
     ///
     /// ```
     /// use igmn_core::{Igmn, IgmnConfig, Region};
@@ -103,35 +114,37 @@ impl Igmn {
         let d = self.dim();
         let log_total = self.total_sp().ln();
         let (k, nv) = (self.comps.len(), v.len());
-        let mut fam = ScalarFamily {
-            generation: self.generation,
-            nv,
-            log_const: Vec::with_capacity(k),
-            g: Vec::with_capacity(k * nv),
-            lvv: Vec::with_capacity(k * nv * nv),
-            mu_v: Vec::with_capacity(k * nv),
-            lin_f: Vec::with_capacity(k),
-            lam_v: Vec::with_capacity(k * nv),
-            ltt: Vec::with_capacity(k),
-            mu_t: Vec::with_capacity(k),
-        };
+        let w = 4 + 3 * nv + nv * nv;
+        let (g_at, lam_v_at, lvv_at) = (MU_V + nv, MU_V + 2 * nv, MU_V + 3 * nv);
+        let mut recs = vec![0.0; k * w];
+        let mut keys: Vec<(f64, usize)> = Vec::with_capacity(k);
+        // M = [[Λ_VV, λ_V], [λ_Vᵀ, λ_tt]] and b = (g, l_F), per component.
+        let n1 = nv + 1;
+        let vt: Vec<usize> = v.iter().copied().chain(std::iter::once(ti)).collect();
+        let mut m_buf = vec![0.0; n1 * n1];
+        let mut b_buf = vec![0.0; n1];
         let mut e_f = vec![0.0; f.len()];
-        // Fixed values that are one contiguous run of indices (a state region) are read as a
-        // slice: the same products summed in the same order, without the index gathers.
-        let run = f
-            .first()
-            .filter(|&&f0| f.iter().enumerate().all(|(k, &i)| i == f0 + k))
-            .map(|&f0| f0..f0 + f.len());
-        let dot = |r: &[f64], e_f: &[f64]| -> f64 {
-            match &run {
-                Some(span) => r[span.clone()].iter().zip(e_f).map(|(a, b)| a * b).sum(),
-                None => f.iter().zip(e_f).map(|(&j, ej)| r[j] * ej).sum(),
-            }
-        };
-        for c in &self.comps {
-            let lam = c.precision_view(self.engine());
-            let row = |i: usize| &lam[i * d..(i + 1) * d];
-            let ltt = lam[ti * d + ti];
+        let mut u = vec![0.0; d];
+        let fast = self.engine() == Engine::Fast;
+        for (j, (c, r)) in self.comps.iter().zip(recs.chunks_exact_mut(w)).enumerate() {
+            // Λ and, in the fast engine, its pending rank-one update (σ, scale, v): the true
+            // precision is (Λ − σ·v vᵀ)·scale, read entry by entry as `rank_one_scaled` writes
+            // it instead of materialised (K copies of a D × D matrix per family).
+            let owned;
+            let (lam, pend): (&[f64], Option<PendingRef>) = if fast {
+                let pend = c
+                    .pending
+                    .map(|p| (p.sigma, p.scale, c.pending_v.as_slice()));
+                (&c.mat, pend)
+            } else {
+                owned = c.precision(self.engine());
+                (&owned, None)
+            };
+            let at = |i: usize, jj: usize| match pend {
+                None => lam[i * d + jj],
+                Some((sigma, scale, pv)) => (lam[i * d + jj] - sigma * pv[i] * pv[jj]) * scale,
+            };
+            let ltt = at(ti, ti);
             if !(ltt > 0.0 && ltt.is_finite()) {
                 return Err(IgmnError::Numerical(
                     "a component's precision of the target is not positive".into(),
@@ -140,39 +153,138 @@ impl Igmn {
             for (e, (&i, x)) in e_f.iter_mut().zip(f.iter().zip(fixed_values)) {
                 *e = x - c.mean[i];
             }
-            // e_Fᵀ Λ_FF e_F, Λ_VF e_F, λ_F · e_F.
-            let mut quad_f = 0.0;
-            for (&i, ei) in f.iter().zip(&e_f) {
-                quad_f += ei * dot(row(i), &e_f);
-            }
-            for &i in &v {
-                fam.g.push(dot(row(i), &e_f));
-            }
-            let trow = row(ti);
-            let lin_f: f64 = dot(trow, &e_f);
-            for &i in &v {
-                for &j in &v {
-                    fam.lvv.push(lam[i * d + j]);
+            // u = Λ_{·,F} e_F (Λ symmetric: a combination of its rows F); then e_Fᵀ Λ_FF e_F,
+            // Λ_VF e_F and λ_F · e_F are its entries.
+            linalg::row_combination(lam, d, &f, &e_f, &mut u);
+            if let Some((sigma, scale, pv)) = pend {
+                let ve: f64 = f.iter().zip(&e_f).map(|(&i, e)| pv[i] * e).sum();
+                for (ui, vi) in u.iter_mut().zip(pv) {
+                    *ui = (*ui - sigma * vi * ve) * scale;
                 }
             }
-            fam.log_const.push(if c.silenced {
+            let quad_f: f64 = f.iter().zip(&e_f).map(|(&i, e)| u[i] * e).sum();
+            let log_const = if c.silenced {
                 f64::NEG_INFINITY
             } else {
                 c.sp.ln()
                     - log_total
                     - 0.5 * ((d - 1) as f64 * LN_2PI + c.log_det + ltt.ln() + quad_f)
-            });
-            fam.mu_v.extend(v.iter().map(|&i| c.mean[i]));
-            fam.lin_f.push(lin_f);
-            fam.lam_v.extend(v.iter().map(|&i| trow[i]));
-            fam.ltt.push(ltt);
-            fam.mu_t.push(c.mean[ti]);
+            };
+            r[LOG_CONST] = log_const;
+            r[LIN_F] = u[ti];
+            r[LTT] = ltt;
+            r[MU_T] = c.mean[ti];
+            for (a, &i) in v.iter().enumerate() {
+                r[MU_V + a] = c.mean[i];
+                r[g_at + a] = u[i];
+                r[lam_v_at + a] = at(ti, i);
+                for (b, &jj) in v.iter().enumerate() {
+                    r[lvv_at + a * nv + b] = at(i, jj);
+                }
+            }
+            // The bound: over all e_V (and e_t), eᵀΛe = c + 2bᵀy + yᵀMy with y = (e_V, e_t)
+            // is smallest at c − bᵀM⁻¹b, so the candidate's part −½(quad_v − lin²/λ_tt) of the
+            // log weight is at most ½ bᵀM⁻¹b.
+            for (a, &i) in vt.iter().enumerate() {
+                b_buf[a] = u[i];
+                for (b, &jj) in vt.iter().enumerate() {
+                    m_buf[a * n1 + b] = at(i, jj);
+                }
+            }
+            let bound = if log_const == f64::NEG_INFINITY {
+                f64::NEG_INFINITY
+            } else {
+                match (n1 <= 4)
+                    .then(|| linalg::inv_quad(&m_buf, &b_buf, n1))
+                    .flatten()
+                {
+                    // With a slack for the rounding of the two ways of computing it.
+                    Some(q) => {
+                        let ub = log_const + 0.5 * q;
+                        ub + 1e-9 * (1.0 + ub.abs() + q.abs())
+                    }
+                    // Not positive definite in floating point, or |V| > 3: never skipped.
+                    None => f64::INFINITY,
+                }
+            };
+            keys.push((if bound.is_nan() { f64::INFINITY } else { bound }, j));
         }
-        Ok(fam)
+        // Decreasing bound, ties by index: a total order (f64::total_cmp's, as integers), so
+        // the result does not depend on the algorithm. Only the first `SORTED` need an order
+        // (a recall rarely gets past them); the rest follow, all with smaller bounds.
+        let key = |&(b, j): &(f64, usize)| {
+            let bits = b.to_bits() as i64;
+            let ordered = bits ^ (((bits >> 63) as u64) >> 1) as i64;
+            (std::cmp::Reverse(ordered), j)
+        };
+        if k > SORTED {
+            keys.select_nth_unstable_by_key(SORTED - 1, key);
+            keys[..SORTED].sort_unstable_by_key(key);
+            keys[SORTED..].sort_unstable_by_key(|&(_, j)| j);
+        } else {
+            keys.sort_unstable_by_key(key);
+        }
+        let mut rec = Vec::with_capacity(k * w);
+        for &(_, j) in &keys {
+            rec.extend_from_slice(&recs[j * w..(j + 1) * w]);
+        }
+        Ok(ScalarFamily {
+            generation: self.generation,
+            nv,
+            rec,
+            bound: keys.iter().map(|&(b, _)| b).collect(),
+            margin: 53.0 * std::f64::consts::LN_2 + (k as f64).ln(),
+        })
     }
 }
 
 impl ScalarFamily {
+    /// One component's (record `r`) log weight and conditional mean of the target for a
+    /// candidate with varying values `x`. With e = (e_F, e_V): eᵀΛ_xx e = e_FᵀΛ_FF e_F +
+    /// 2 e_Vᵀ g + e_VᵀΛ_VV e_V and λᵀe = λ_F·e_F + λ_V·e_V; the marginal distance of x is
+    /// eᵀΛ_xx e − (λᵀe)²/λ_tt and the target's conditional mean μ_t − λᵀe/λ_tt. The full form is
+    /// a distance (≥ 0); only its part beyond the fixed values can be negative, so it is not
+    /// clamped here.
+    #[inline]
+    fn log_weight(&self, r: &[f64], x: &[f64]) -> (f64, f64) {
+        let nv = self.nv;
+        let (g_at, lam_v_at, lvv_at) = (MU_V + nv, MU_V + 2 * nv, MU_V + 3 * nv);
+        let (quad_v, lin_v) = match nv {
+            // Unrolled: two actions of a robot (the usual case), or one.
+            2 => {
+                let (e0, e1) = (x[0] - r[MU_V], x[1] - r[MU_V + 1]);
+                let l = &r[lvv_at..lvv_at + 4];
+                let s0 = l[0] * e0 + l[1] * e1;
+                let s1 = l[2] * e0 + l[3] * e1;
+                (
+                    e0 * (s0 + 2.0 * r[g_at]) + e1 * (s1 + 2.0 * r[g_at + 1]),
+                    r[lam_v_at] * e0 + r[lam_v_at + 1] * e1,
+                )
+            }
+            1 => {
+                let e0 = x[0] - r[MU_V];
+                (e0 * (r[lvv_at] * e0 + 2.0 * r[g_at]), r[lam_v_at] * e0)
+            }
+            _ => {
+                let e = |a: usize| x[a] - r[MU_V + a];
+                let (mut quad_v, mut lin_v) = (0.0, 0.0);
+                for a in 0..nv {
+                    let row = &r[lvv_at + a * nv..lvv_at + (a + 1) * nv];
+                    let s: f64 = row.iter().enumerate().map(|(b, l)| l * e(b)).sum();
+                    quad_v += e(a) * (s + 2.0 * r[g_at + a]);
+                    lin_v += r[lam_v_at + a] * e(a);
+                }
+                (quad_v, lin_v)
+            }
+        };
+        let lin = r[LIN_F] + lin_v;
+        let ltt = r[LTT];
+        (
+            r[LOG_CONST] - 0.5 * (quad_v - lin * lin / ltt),
+            r[MU_T] - lin / ltt,
+        )
+    }
+
     /// The recalled target for a candidate with these varying values (in the order of the
     /// family's varying regions). [`IgmnError::StalePlan`] once the network has changed.
     pub fn recall(&self, net: &Igmn, varying_values: &[f64]) -> Result<f64> {
@@ -180,92 +292,29 @@ impl ScalarFamily {
             return Err(IgmnError::StalePlan);
         }
         check_vector(varying_values, self.nv)?;
-        let nv = self.nv;
-        let k = self.log_const.len();
-        // One component's log weight and conditional mean for this candidate.
-        let mut e_v = [0.0f64; 8];
-        let mut e_heap;
-        let e_v: &mut [f64] = if nv <= e_v.len() {
-            &mut e_v[..nv]
-        } else {
-            e_heap = vec![0.0; nv];
-            &mut e_heap
-        };
-        let mut eval = |j: usize| -> (f64, f64) {
-            if nv == 2 {
-                // The same operations as below, in the same order, unrolled (two actions of a
-                // robot, the usual case).
-                let (x0, x1) = (varying_values[0], varying_values[1]);
-                let mv = &self.mu_v[2 * j..2 * j + 2];
-                let (e0, e1) = (x0 - mv[0], x1 - mv[1]);
-                let l = &self.lvv[4 * j..4 * j + 4];
-                let g = &self.g[2 * j..2 * j + 2];
-                let s0 = l[0] * e0 + l[1] * e1;
-                let s1 = l[2] * e0 + l[3] * e1;
-                let mut quad_v = 0.0;
-                quad_v += e0 * (s0 + 2.0 * g[0]);
-                quad_v += e1 * (s1 + 2.0 * g[1]);
-                let lv = &self.lam_v[2 * j..2 * j + 2];
-                let lin = self.lin_f[j] + (lv[0] * e0 + lv[1] * e1);
-                let ltt = self.ltt[j];
-                return (
-                    self.log_const[j] - 0.5 * (quad_v - lin * lin / ltt),
-                    self.mu_t[j] - lin / ltt,
-                );
+        let w = 4 + 3 * self.nv + self.nv * self.nv;
+        // The components in decreasing order of their bound; once a bound lies `margin` below
+        // the largest log weight so far, no later component can carry weight.
+        let mut parts: Vec<(f64, f64)> = Vec::with_capacity(self.bound.len().min(64));
+        let mut m = f64::NEG_INFINITY;
+        for (j, (r, &bound)) in self.rec.chunks_exact(w).zip(&self.bound).enumerate() {
+            if bound < m - self.margin {
+                if j < SORTED {
+                    // Every later bound is at most this one.
+                    break;
+                }
+                continue;
             }
-            if nv == 1 {
-                let e0 = varying_values[0] - self.mu_v[j];
-                let s0 = self.lvv[j] * e0;
-                let mut quad_v = 0.0;
-                quad_v += e0 * (s0 + 2.0 * self.g[j]);
-                let lin = self.lin_f[j] + self.lam_v[j] * e0;
-                let ltt = self.ltt[j];
-                return (
-                    self.log_const[j] - 0.5 * (quad_v - lin * lin / ltt),
-                    self.mu_t[j] - lin / ltt,
-                );
+            let (l, mean) = self.log_weight(r, varying_values);
+            if l.is_nan() {
+                return Err(IgmnError::Numerical(
+                    "marginal likelihood is not a number".into(),
+                ));
             }
-            let mu_v = &self.mu_v[j * nv..(j + 1) * nv];
-            for ((e, x), m) in e_v.iter_mut().zip(varying_values).zip(mu_v) {
-                *e = x - m;
-            }
-            // With e = (e_F, e_V): eᵀΛ_xx e = e_FᵀΛ_FF e_F + 2 e_Vᵀ g + e_VᵀΛ_VV e_V and
-            // λᵀe = λ_F·e_F + λ_V·e_V; the marginal distance of x is eᵀΛ_xx e − (λᵀe)²/λ_tt and
-            // the target's conditional mean μ_t − λᵀe/λ_tt.
-            let lvv = &self.lvv[j * nv * nv..(j + 1) * nv * nv];
-            let g = &self.g[j * nv..(j + 1) * nv];
-            let mut quad_v = 0.0;
-            for (r, er) in e_v.iter().enumerate() {
-                let row = &lvv[r * nv..(r + 1) * nv];
-                let s: f64 = row.iter().zip(e_v.iter()).map(|(a, b)| a * b).sum();
-                quad_v += er * (s + 2.0 * g[r]);
-            }
-            let lam_v = &self.lam_v[j * nv..(j + 1) * nv];
-            let lin = self.lin_f[j]
-                + lam_v
-                    .iter()
-                    .zip(e_v.iter())
-                    .map(|(a, b)| a * b)
-                    .sum::<f64>();
-            let ltt = self.ltt[j];
-            // The full form is a distance (≥ 0); only its part beyond the fixed values can be
-            // negative, so it is not clamped here.
-            (
-                self.log_const[j] - 0.5 * (quad_v - lin * lin / ltt),
-                self.mu_t[j] - lin / ltt,
-            )
-        };
-        let mut parts: Vec<(f64, f64)> = (0..k).map(&mut eval).collect();
-        if parts.iter().any(|(l, _)| l.is_nan()) {
-            return Err(IgmnError::Numerical(
-                "marginal likelihood is not a number".into(),
-            ));
+            m = m.max(l);
+            parts.push((l, mean));
         }
-        // posterior_from_log's arithmetic, the mean summed in the same order.
-        let m = parts
-            .iter()
-            .map(|(l, _)| *l)
-            .fold(f64::NEG_INFINITY, f64::max);
+        // posterior_from_log's arithmetic over the components evaluated.
         if m == f64::NEG_INFINITY {
             // Every weight is −∞: a uniform posterior.
             let u = 1.0 / parts.len() as f64;
@@ -277,5 +326,85 @@ impl ScalarFamily {
             s += *l;
         }
         Ok(parts.iter().map(|(p, mean)| (p / s) * mean).sum())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{IgmnConfig, Novelty, Region};
+
+    /// A network over state (2), action (`nv`) and q, with narrow components so that most of
+    /// them carry no weight at a given state.
+    fn net(nv: usize, seed: u64) -> Igmn {
+        let mut net = Igmn::new(
+            IgmnConfig::classic(vec![
+                Region::uniform("state", 2, 0.0, 1.0),
+                Region::uniform("action", nv, -1.0, 1.0),
+                Region::uniform("q", 1, -2.0, 2.0),
+            ])
+            .delta(0.03)
+            .novelty(Novelty::ChiSquare { beta: 0.1 }),
+        )
+        .unwrap();
+        let mut x = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+        let mut next = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for _ in 0..400 {
+            let s = [next(), next()];
+            let a: Vec<f64> = (0..nv).map(|_| 2.0 * next() - 1.0).collect();
+            let q = (3.0 * s[0]).sin() + a.iter().sum::<f64>() * s[1];
+            let mut z = s.to_vec();
+            z.extend(&a);
+            z.push(q);
+            net.learn(&z).unwrap();
+        }
+        net
+    }
+
+    /// The recall over every component, nothing skipped.
+    fn full(f: &ScalarFamily, x: &[f64]) -> f64 {
+        let w = 4 + 3 * f.nv + f.nv * f.nv;
+        let parts: Vec<(f64, f64)> = f.rec.chunks_exact(w).map(|r| f.log_weight(r, x)).collect();
+        let m = parts.iter().map(|p| p.0).fold(f64::NEG_INFINITY, f64::max);
+        let s: f64 = parts.iter().map(|p| (p.0 - m).exp()).sum();
+        parts.iter().map(|p| (p.0 - m).exp() / s * p.1).sum()
+    }
+
+    #[test]
+    fn the_bound_holds_for_every_candidate_and_skipping_changes_only_rounding() {
+        for nv in 1..=3 {
+            let net = net(nv, nv as u64);
+            assert!(net.len() > 40, "nv {nv}: {} components", net.len());
+            let w = 4 + 3 * nv + nv * nv;
+            let mut skipped = 0;
+            for (si, s) in [[0.2, 0.7], [0.9, 0.1], [0.5, 0.5]].iter().enumerate() {
+                let f = net.scalar_family(&["state"], s, &["action"], "q").unwrap();
+                // Candidates in the bounds and far outside them.
+                for ci in 0..25 {
+                    let x: Vec<f64> = (0..nv)
+                        .map(|a| ((ci * 7 + a * 3 + si) % 11) as f64 / 2.5 - 2.0)
+                        .collect();
+                    let mut m = f64::NEG_INFINITY;
+                    for (r, &b) in f.rec.chunks_exact(w).zip(&f.bound) {
+                        let (l, _) = f.log_weight(r, &x);
+                        assert!(l <= b, "nv {nv}: log weight {l} above its bound {b}");
+                        m = m.max(l);
+                    }
+                    skipped += f.bound.iter().filter(|&&b| b < m - f.margin).count();
+                    let (got, want) = (f.recall(&net, &x).unwrap(), full(&f, &x));
+                    assert!(
+                        (got - want).abs() <= 1e-12 * want.abs().max(1.0),
+                        "{got} vs {want}"
+                    );
+                }
+            }
+            // The bound is useful: many components are never evaluated.
+            assert!(skipped > 0, "nv {nv}: nothing skipped");
+        }
     }
 }
