@@ -320,9 +320,11 @@ impl ScalarFamily {
             let u = 1.0 / parts.len() as f64;
             return Ok(parts.iter().map(|(_, mean)| u * mean).sum());
         }
+        // An evaluated component below the same cut weighs nothing either.
         let mut s = 0.0;
         for (l, _) in parts.iter_mut() {
-            *l = (*l - m).exp();
+            let x = *l - m;
+            *l = if x < -self.margin { 0.0 } else { x.exp() };
             s += *l;
         }
         Ok(parts.iter().map(|(p, mean)| (p / s) * mean).sum())
