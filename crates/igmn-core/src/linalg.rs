@@ -794,11 +794,11 @@ pub(crate) fn floor_covariance(c: &mut [f64], n: usize, floor: &[f64]) -> bool {
 }
 
 #[cfg(test)]
-mod small_kernel_tests {
+pub(crate) mod small_kernel_tests {
     use super::*;
 
     /// Values with all kinds of rounding (no exact sums), signs mixed.
-    fn vals(n: usize, seed: u64) -> Vec<f64> {
+    pub(crate) fn vals(n: usize, seed: u64) -> Vec<f64> {
         let mut x = seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1;
         (0..n)
             .map(|_| {

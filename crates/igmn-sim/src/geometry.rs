@@ -349,12 +349,16 @@ impl Rect {
         c.rotate(self.heading).plus(self.centre)
     }
 
+    /// Distance from the centre to a corner: nothing farther from the centre touches it.
+    pub fn circumradius(&self) -> f64 {
+        (self.half_len * self.half_len + self.half_wid * self.half_wid).sqrt()
+    }
+
     /// `true` if the rectangle overlaps the segment (with a clearance margin).
     pub fn overlaps_segment(&self, s: &Segment, margin: f64) -> bool {
         // A segment farther from the centre than the corners (plus the margin) cannot touch:
         // the cheap test first (with a slack far above rounding), the exact one after.
-        let reach = (self.half_len * self.half_len + self.half_wid * self.half_wid).sqrt()
-            + margin.max(0.0);
+        let reach = self.circumradius() + margin.max(0.0);
         if s.dist(self.centre) > reach + 1e-9 * (1.0 + reach) {
             return false;
         }

@@ -189,7 +189,7 @@ impl Soccer {
         let body = self.robot.body();
         // A ball farther from the body's centre than its corners plus the radius cannot touch
         // it: skip the exact test (two rotations) then.
-        let reach = (body.half_len * body.half_len + body.half_wid * body.half_wid).sqrt() + r;
+        let reach = body.circumradius() + r;
         if self.ball.pos.dist(body.centre) > reach + 1e-9 * (1.0 + reach) {
             return;
         }

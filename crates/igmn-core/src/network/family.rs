@@ -118,9 +118,8 @@ impl Igmn {
         let (g_at, lam_v_at, lvv_at) = (MU_V + nv, MU_V + 2 * nv, MU_V + 3 * nv);
         let mut recs = vec![0.0; k * w];
         let mut keys: Vec<(f64, usize)> = Vec::with_capacity(k);
-        // M = [[Λ_VV, λ_V], [λ_Vᵀ, λ_tt]] and b = (g, l_F), per component.
+        // M = [[Λ_VV, λ_V], [λ_Vᵀ, λ_tt]] and b = (g, l_F), per component, from its record.
         let n1 = nv + 1;
-        let vt: Vec<usize> = v.iter().copied().chain(std::iter::once(ti)).collect();
         let mut m_buf = vec![0.0; n1 * n1];
         let mut b_buf = vec![0.0; n1];
         let mut e_f = vec![0.0; f.len()];
@@ -185,12 +184,15 @@ impl Igmn {
             // The bound: over all e_V (and e_t), eᵀΛe = c + 2bᵀy + yᵀMy with y = (e_V, e_t)
             // is smallest at c − bᵀM⁻¹b, so the candidate's part −½(quad_v − lin²/λ_tt) of the
             // log weight is at most ½ bᵀM⁻¹b.
-            for (a, &i) in vt.iter().enumerate() {
-                b_buf[a] = u[i];
-                for (b, &jj) in vt.iter().enumerate() {
-                    m_buf[a * n1 + b] = at(i, jj);
-                }
+            for a in 0..nv {
+                b_buf[a] = r[g_at + a];
+                m_buf[a * n1..a * n1 + nv]
+                    .copy_from_slice(&r[lvv_at + a * nv..lvv_at + (a + 1) * nv]);
+                m_buf[a * n1 + nv] = r[lam_v_at + a];
+                m_buf[nv * n1 + a] = r[lam_v_at + a];
             }
+            b_buf[nv] = r[LIN_F];
+            m_buf[nv * n1 + nv] = ltt;
             let bound = if log_const == f64::NEG_INFINITY {
                 f64::NEG_INFINITY
             } else {
@@ -349,13 +351,11 @@ mod tests {
             .novelty(Novelty::ChiSquare { beta: 0.1 }),
         )
         .unwrap();
-        let mut x = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
-        let mut next = move || {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            (x >> 11) as f64 / (1u64 << 53) as f64
-        };
+        // Uniform in [0, 1) from the kernels' test values (uniform in [−3, 3)).
+        let mut draws = crate::linalg::small_kernel_tests::vals(400 * (3 + nv), seed)
+            .into_iter()
+            .map(|x| (x + 3.0) / 6.0);
+        let mut next = move || draws.next().expect("enough draws");
         for _ in 0..400 {
             let s = [next(), next()];
             let a: Vec<f64> = (0..nv).map(|_| 2.0 * next() - 1.0).collect();
