@@ -702,62 +702,223 @@ mod tests {
     }
 }
 
-/// Eigen-decomposition of a symmetric `n × n` matrix by cyclic Jacobi rotations (plain scalar
-/// loops in a fixed order, so bit-identical across machines). Returns (eigenvalues, row-major
-/// V with the eigenvectors as columns), `m = V diag(λ) Vᵀ`; `None` if it does not converge in
-/// 100 sweeps or meets a non-finite value.
-pub(crate) fn sym_eigen(m: &[f64], n: usize) -> Option<(Vec<f64>, Vec<f64>)> {
-    let mut a = m.to_vec();
-    let mut v = vec![0.0; n * n];
-    for i in 0..n {
-        v[i * n + i] = 1.0;
+/// √(a² + b²) without overflow or underflow in the squares, from IEEE operations only (libm's
+/// `hypot` may round differently between C libraries; this keeps [`sym_eigen`] bit-identical
+/// across machines).
+fn hypot_det(a: f64, b: f64) -> f64 {
+    let (a, b) = (a.abs(), b.abs());
+    let (big, small) = if a >= b { (a, b) } else { (b, a) };
+    if big == 0.0 || !big.is_finite() {
+        return big + small;
     }
-    let scale: f64 = a.iter().map(|x| x * x).sum::<f64>().sqrt();
-    if !scale.is_finite() {
+    let t = small / big;
+    big * (1.0 + t * t).sqrt()
+}
+
+/// Eigen-decomposition of a symmetric `n × n` matrix (its lower triangle is read): Householder
+/// reduction to tridiagonal form and the implicit QL iteration (the EISPACK `tred2` / `tql2`
+/// pair), plain scalar loops in a fixed order, so bit-identical across machines. About
+/// (4/3 + 3)·n³ operations against cyclic Jacobi's ≈ 6n³ per sweep times 6–10 sweeps. Returns
+/// (eigenvalues, row-major V with the eigenvectors as columns), `m = V diag(λ) Vᵀ`; `None` if
+/// it meets a non-finite value or an eigenvalue takes more than 30 iterations.
+pub(crate) fn sym_eigen(m: &[f64], n: usize) -> Option<(Vec<f64>, Vec<f64>)> {
+    if n == 0 {
+        return Some((Vec::new(), Vec::new()));
+    }
+    if m[..n * n].iter().any(|x| !x.is_finite()) {
         return None;
     }
-    for _ in 0..100 {
-        let off: f64 = (0..n)
-            .flat_map(|i| (0..n).filter(move |&j| j != i).map(move |j| (i, j)))
-            .map(|(i, j)| a[i * n + j] * a[i * n + j])
-            .sum::<f64>()
-            .sqrt();
-        if off <= 1e-15 * scale || off == 0.0 {
-            return Some(((0..n).map(|i| a[i * n + i]).collect(), v));
+    let mut v = m[..n * n].to_vec();
+    let mut d = vec![0.0; n];
+    let mut e = vec![0.0; n];
+    // tred2: V ← the accumulated Householder transformations, d / e ← the tridiagonal.
+    d.copy_from_slice(&v[(n - 1) * n..n * n]);
+    for i in (1..n).rev() {
+        let scale: f64 = d[..i].iter().map(|x| x.abs()).sum();
+        let mut h = 0.0;
+        if scale == 0.0 {
+            e[i] = d[i - 1];
+            for j in 0..i {
+                d[j] = v[(i - 1) * n + j];
+                v[i * n + j] = 0.0;
+                v[j * n + i] = 0.0;
+            }
+        } else {
+            for dk in &mut d[..i] {
+                *dk /= scale;
+                h += *dk * *dk;
+            }
+            let f = d[i - 1];
+            let g = if f > 0.0 { -h.sqrt() } else { h.sqrt() };
+            e[i] = scale * g;
+            h -= f * g;
+            d[i - 1] = f - g;
+            e[..i].iter_mut().for_each(|x| *x = 0.0);
+            for j in 0..i {
+                let f = d[j];
+                v[j * n + i] = f;
+                let mut g = e[j] + v[j * n + j] * f;
+                for k in j + 1..i {
+                    g += v[k * n + j] * d[k];
+                    e[k] += v[k * n + j] * f;
+                }
+                e[j] = g;
+            }
+            let mut f = 0.0;
+            for j in 0..i {
+                e[j] /= h;
+                f += e[j] * d[j];
+            }
+            let hh = f / (h + h);
+            for j in 0..i {
+                e[j] -= hh * d[j];
+            }
+            for j in 0..i {
+                let (f, g) = (d[j], e[j]);
+                for k in j..i {
+                    v[k * n + j] -= f * e[k] + g * d[k];
+                }
+                d[j] = v[(i - 1) * n + j];
+                v[i * n + j] = 0.0;
+            }
         }
-        for p in 0..n {
-            for q in p + 1..n {
-                let apq = a[p * n + q];
-                if apq == 0.0 {
-                    continue;
+        d[i] = h;
+    }
+    for i in 0..n - 1 {
+        v[(n - 1) * n + i] = v[i * n + i];
+        v[i * n + i] = 1.0;
+        let h = d[i + 1];
+        if h != 0.0 {
+            for k in 0..=i {
+                d[k] = v[k * n + i + 1] / h;
+            }
+            for j in 0..=i {
+                let mut g = 0.0;
+                for k in 0..=i {
+                    g += v[k * n + i + 1] * v[k * n + j];
                 }
-                let theta = (a[q * n + q] - a[p * n + p]) / (2.0 * apq);
-                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
-                let t = if theta == 0.0 { 1.0 } else { t };
-                let c = 1.0 / (t * t + 1.0).sqrt();
-                let s = t * c;
-                for k in 0..n {
-                    let (akp, akq) = (a[k * n + p], a[k * n + q]);
-                    a[k * n + p] = c * akp - s * akq;
-                    a[k * n + q] = s * akp + c * akq;
-                }
-                for k in 0..n {
-                    let (apk, aqk) = (a[p * n + k], a[q * n + k]);
-                    a[p * n + k] = c * apk - s * aqk;
-                    a[q * n + k] = s * apk + c * aqk;
-                }
-                for k in 0..n {
-                    let (vkp, vkq) = (v[k * n + p], v[k * n + q]);
-                    v[k * n + p] = c * vkp - s * vkq;
-                    v[k * n + q] = s * vkp + c * vkq;
+                for k in 0..=i {
+                    v[k * n + j] -= g * d[k];
                 }
             }
         }
-        if a.iter().any(|x| !x.is_finite()) {
-            return None;
+        for k in 0..=i {
+            v[k * n + i + 1] = 0.0;
         }
     }
-    None
+    for j in 0..n {
+        d[j] = v[(n - 1) * n + j];
+        v[(n - 1) * n + j] = 0.0;
+    }
+    v[n * n - 1] = 1.0;
+    e[0] = 0.0;
+    // tql2: the eigenvalues of the tridiagonal by implicit QL with Wilkinson-like shifts, the
+    // rotations accumulated into V.
+    for i in 1..n {
+        e[i - 1] = e[i];
+    }
+    e[n - 1] = 0.0;
+    let (mut f, mut tst1) = (0.0f64, 0.0f64);
+    let eps = f64::EPSILON;
+    for l in 0..n {
+        tst1 = tst1.max(d[l].abs() + e[l].abs());
+        let mut m = l;
+        while m < n - 1 && e[m].abs() > eps * tst1 {
+            m += 1;
+        }
+        if m > l {
+            let mut iter = 0;
+            loop {
+                iter += 1;
+                if iter > 30 {
+                    return None;
+                }
+                let g = d[l];
+                let mut p = (d[l + 1] - g) / (2.0 * e[l]);
+                let mut r = hypot_det(p, 1.0);
+                if p < 0.0 {
+                    r = -r;
+                }
+                d[l] = e[l] / (p + r);
+                d[l + 1] = e[l] * (p + r);
+                let dl1 = d[l + 1];
+                let h = g - d[l];
+                for di in &mut d[l + 2..] {
+                    *di -= h;
+                }
+                f += h;
+                p = d[m];
+                let (mut c, mut c2, mut c3) = (1.0, 1.0, 1.0);
+                let el1 = e[l + 1];
+                let (mut s, mut s2) = (0.0, 0.0);
+                for i in (l..m).rev() {
+                    c3 = c2;
+                    c2 = c;
+                    s2 = s;
+                    let g = c * e[i];
+                    let h = c * p;
+                    r = hypot_det(p, e[i]);
+                    e[i + 1] = s * r;
+                    s = e[i] / r;
+                    c = p / r;
+                    p = c * d[i] - s * g;
+                    d[i + 1] = h + s * (c * g + s * d[i]);
+                    for row in v.chunks_exact_mut(n) {
+                        let h = row[i + 1];
+                        row[i + 1] = s * row[i] + c * h;
+                        row[i] = c * row[i] - s * h;
+                    }
+                }
+                p = -s * s2 * c3 * el1 * e[l] / dl1;
+                e[l] = s * p;
+                d[l] = c * p;
+                // Converged (a NaN stops too: the final check refuses it).
+                if e[l].abs() <= eps * tst1 || e[l].is_nan() {
+                    break;
+                }
+            }
+        }
+        d[l] += f;
+        e[l] = 0.0;
+    }
+    if d.iter().chain(&v).any(|x| !x.is_finite()) {
+        return None;
+    }
+    Some((d, v))
+}
+
+/// [`floor_covariance`] in the precision form: with F = diag(`floor`) and Λ = C⁻¹, every
+/// eigenvalue of F^(½)·Λ·F^(½) above 1 is set to 1 — the same C ⪰ F, without inverting Λ to C
+/// and back. Returns whether Λ changed; leaves it unchanged when the decomposition fails.
+pub(crate) fn floor_precision(p: &mut [f64], n: usize, floor: &[f64]) -> bool {
+    let r: Vec<f64> = floor.iter().map(|f| f.sqrt()).collect();
+    let mut s = vec![0.0; n * n];
+    for i in 0..n {
+        for j in 0..n {
+            s[i * n + j] = p[i * n + j] * (r[i] * r[j]);
+        }
+    }
+    let Some((mu, v)) = sym_eigen(&s, n) else {
+        return false;
+    };
+    let high: Vec<usize> = (0..n).filter(|&k| mu[k] > 1.0).collect();
+    if high.is_empty() {
+        return false;
+    }
+    // Λ −= F^(−½)·V·diag(μ − 1)₊·Vᵀ·F^(−½), over the lifted directions only.
+    for i in 0..n {
+        for j in 0..=i {
+            let mut x = 0.0;
+            for &k in &high {
+                x += v[i * n + k] * (mu[k] - 1.0) * v[j * n + k];
+            }
+            p[i * n + j] -= x / (r[i] * r[j]);
+            if j != i {
+                p[j * n + i] = p[i * n + j];
+            }
+        }
+    }
+    true
 }
 
 /// Raises the eigenvalues of a covariance below a floor, in the metric of the floor: with
@@ -778,16 +939,21 @@ pub(crate) fn floor_covariance(c: &mut [f64], n: usize, floor: &[f64]) -> bool {
     if lam.iter().all(|&l| l >= 1.0) {
         return false;
     }
-    let lam: Vec<f64> = lam.iter().map(|&l| l.max(1.0)).collect();
+    // C += R·V·diag(1 − λ)₊·Vᵀ·R over the directions below the floor only: C is kept as it was
+    // along every other direction (no round trip through V diag(λ) Vᵀ), and the cost is
+    // O(n²) per lifted direction.
+    let low: Vec<usize> = (0..n).filter(|&k| lam[k] < 1.0).collect();
     for i in 0..n {
         for j in 0..=i {
             let mut x = 0.0;
-            for k in 0..n {
-                x += v[i * n + k] * lam[k] * v[j * n + k];
+            for &k in &low {
+                x += v[i * n + k] * (1.0 - lam[k]) * v[j * n + k];
             }
             let x = x * r[i] * r[j];
-            c[i * n + j] = x;
-            c[j * n + i] = x;
+            c[i * n + j] += x;
+            if j != i {
+                c[j * n + i] = c[i * n + j];
+            }
         }
     }
     true
@@ -896,8 +1062,104 @@ pub(crate) mod small_kernel_tests {
 mod floor_tests {
     use super::*;
 
+    /// Cyclic Jacobi rotations: the reference [`sym_eigen`] is checked against.
+    fn jacobi(m: &[f64], n: usize) -> (Vec<f64>, Vec<f64>) {
+        let mut a = m.to_vec();
+        let mut v = vec![0.0; n * n];
+        for i in 0..n {
+            v[i * n + i] = 1.0;
+        }
+        let scale: f64 = a.iter().map(|x| x * x).sum::<f64>().sqrt();
+        for _ in 0..100 {
+            let off: f64 = (0..n)
+                .flat_map(|i| (0..n).filter(move |&j| j != i).map(move |j| (i, j)))
+                .map(|(i, j)| a[i * n + j] * a[i * n + j])
+                .sum::<f64>()
+                .sqrt();
+            if off <= 1e-15 * scale || off == 0.0 {
+                break;
+            }
+            for p in 0..n {
+                for q in p + 1..n {
+                    let apq = a[p * n + q];
+                    if apq == 0.0 {
+                        continue;
+                    }
+                    let theta = (a[q * n + q] - a[p * n + p]) / (2.0 * apq);
+                    let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+                    let t = if theta == 0.0 { 1.0 } else { t };
+                    let c = 1.0 / (t * t + 1.0).sqrt();
+                    let s = t * c;
+                    for k in 0..n {
+                        let (akp, akq) = (a[k * n + p], a[k * n + q]);
+                        a[k * n + p] = c * akp - s * akq;
+                        a[k * n + q] = s * akp + c * akq;
+                    }
+                    for k in 0..n {
+                        let (apk, aqk) = (a[p * n + k], a[q * n + k]);
+                        a[p * n + k] = c * apk - s * aqk;
+                        a[q * n + k] = s * apk + c * aqk;
+                    }
+                    for k in 0..n {
+                        let (vkp, vkq) = (v[k * n + p], v[k * n + q]);
+                        v[k * n + p] = c * vkp - s * vkq;
+                        v[k * n + q] = s * vkp + c * vkq;
+                    }
+                }
+            }
+        }
+        ((0..n).map(|i| a[i * n + i]).collect(), v)
+    }
+
     #[test]
-    fn jacobi_reconstructs_and_the_floor_lifts_only_the_thin_direction() {
+    fn householder_ql_agrees_with_jacobi_and_reconstructs() {
+        for n in 1..=14 {
+            for seed in 0..10u64 {
+                // A symmetric matrix with spread eigenvalues, one with a repeated one.
+                let x = small_kernel_tests::vals(n * n, seed + 7);
+                let mut m = vec![0.0; n * n];
+                for i in 0..n {
+                    for j in 0..n {
+                        m[i * n + j] = (0..n).map(|k| x[i * n + k] * x[j * n + k]).sum::<f64>();
+                    }
+                }
+                if seed == 9 {
+                    m.iter_mut().for_each(|a| *a = 0.0);
+                    (0..n).for_each(|i| m[i * n + i] = if i % 2 == 0 { 2.0 } else { 1.0 });
+                }
+                let norm = m.iter().map(|a| a * a).sum::<f64>().sqrt();
+                let (lam, v) = sym_eigen(&m, n).expect("converges");
+                for i in 0..n {
+                    for j in 0..n {
+                        let back: f64 = (0..n).map(|k| v[i * n + k] * lam[k] * v[j * n + k]).sum();
+                        assert!(
+                            (back - m[i * n + j]).abs() < 1e-12 * norm,
+                            "n {n} seed {seed}"
+                        );
+                        let vtv: f64 = (0..n).map(|k| v[k * n + i] * v[k * n + j]).sum();
+                        let id = if i == j { 1.0 } else { 0.0 };
+                        assert!(
+                            (vtv - id).abs() < 1e-12,
+                            "n {n} seed {seed}: V not orthogonal"
+                        );
+                    }
+                }
+                let (mut a, mut b) = (lam.clone(), jacobi(&m, n).0);
+                a.sort_by(f64::total_cmp);
+                b.sort_by(f64::total_cmp);
+                for (p, q) in a.iter().zip(&b) {
+                    assert!(
+                        (p - q).abs() < 1e-12 * norm,
+                        "n {n} seed {seed}: {p} vs {q}"
+                    );
+                }
+            }
+        }
+        assert!(sym_eigen(&[1.0, f64::NAN, f64::NAN, 1.0], 2).is_none());
+    }
+
+    #[test]
+    fn the_decomposition_reconstructs_and_the_floor_lifts_only_the_thin_direction() {
         let m = [4.0, 1.0, 0.5, 1.0, 3.0, 0.2, 0.5, 0.2, 2.0];
         let (lam, v) = sym_eigen(&m, 3).unwrap();
         for i in 0..3 {
@@ -917,5 +1179,43 @@ mod floor_tests {
         assert!((along(&c, [1.0, 1.0]) - 1.0).abs() < 1e-12);
         let mut wide = [1.0, 0.0, 0.0, 1.0];
         assert!(!floor_covariance(&mut wide, 2, &[0.5, 0.5]));
+        assert!(!floor_precision(&mut wide, 2, &[0.5, 0.5]));
+    }
+
+    #[test]
+    fn the_precision_form_floors_the_same_covariance() {
+        for n in 1..=12 {
+            for seed in 0..8u64 {
+                // A covariance thin along some directions, a floor per dimension.
+                let x = small_kernel_tests::vals(n * n, seed + 40);
+                let mut c = vec![0.0; n * n];
+                for i in 0..n {
+                    for j in 0..n {
+                        c[i * n + j] = (0..n)
+                            .map(|k| x[i * n + k] * x[j * n + k] * 0.1f64.powi(k as i32 % 4))
+                            .sum::<f64>();
+                    }
+                    c[i * n + i] += 1e-6;
+                }
+                let floor: Vec<f64> = (0..n).map(|i| 0.05 * (1.0 + i as f64 / n as f64)).collect();
+                let mut lam = spd_inverse(&c, n).expect("positive definite");
+                let mut by_cov = c.clone();
+                let changed = floor_covariance(&mut by_cov, n, &floor);
+                assert_eq!(
+                    floor_precision(&mut lam, n, &floor),
+                    changed,
+                    "n {n} seed {seed}"
+                );
+                let by_prec = spd_inverse(&lam, n).expect("still positive definite");
+                let norm = by_cov.iter().map(|a| a * a).sum::<f64>().sqrt();
+                for (a, b) in by_cov.iter().zip(&by_prec) {
+                    assert!((a - b).abs() < 1e-9 * norm, "n {n} seed {seed}: {a} vs {b}");
+                }
+                // C ⪰ F afterwards: C − F factors.
+                let mut cf = by_prec.clone();
+                (0..n).for_each(|i| cf[i * n + i] -= floor[i] * (1.0 - 1e-9));
+                assert!(cholesky_in_place(&mut cf, n), "n {n} seed {seed}");
+            }
+        }
     }
 }

@@ -1,15 +1,27 @@
-//! Where a soccer decision's time goes: `valgrind --tool=callgrind` over this program (the
-//! experiment's agent, `episodes` episodes of seed 0) attributes the instructions.
-//! `cargo run --release -p igmn-rl --features experiments --example soccer_profile -- 10`.
+//! Where a soccer decision's time goes: `perf record` or `valgrind --tool=callgrind` over this
+//! program (the experiment's agent, `episodes` episodes of seed 0) attributes the instructions.
+//! `cargo run --release -p igmn-rl --features experiments --example soccer_profile -- 10`;
+//! `-- 10 paper` runs the paper's agent (eq. 5) instead, with the rule of the readings grid's
+//! slowest soccer row (σ² = δ·range², χ² β 0.1, variance floor 1, 0.5 s decisions).
 
+use igmn_core::{IgmnConfig, Novelty, Removal, Spread};
 use igmn_rl::soccer::{IgmnSoccer, soccer_run};
 
 fn main() {
-    let episodes = std::env::args()
-        .nth(1)
-        .and_then(|a| a.parse().ok())
-        .unwrap_or(10);
-    let run = soccer_run(&IgmnSoccer::default(), 0, episodes, &|| {}).expect("a run");
+    let mut args = std::env::args().skip(1);
+    let episodes = args.next().and_then(|a| a.parse().ok()).unwrap_or(10);
+    let agent = match args.next().as_deref() {
+        Some("paper") => IgmnSoccer::paper(
+            IgmnConfig::classic(Vec::new())
+                .removal(Removal::Off)
+                .spread(Spread::Variance)
+                .variance_floor(1.0)
+                .novelty(Novelty::ChiSquare { beta: 0.1 }),
+            10,
+        ),
+        _ => IgmnSoccer::default(),
+    };
+    let run = soccer_run(&agent, 0, episodes, &|| {}).expect("a run");
     println!(
         "{} episodes, {} decisions, {} units, {:.0} µs per decision",
         episodes,

@@ -219,17 +219,34 @@ impl Component {
             effect.pd_violation = true;
             return;
         }
-        let old = std::mem::replace(&mut self.mat, inv);
+        if self.set_precision(inv, ctx, effect) {
+            effect.repaired |= floored;
+        }
+    }
+
+    /// Λ ← a new precision, log|C| and the condition estimate from its factorisation (O(D³));
+    /// on failure Λ is kept (or repaired) and a loss is reported, as in
+    /// [`Component::set_covariance`].
+    /// Returns whether Λ was taken.
+    pub(super) fn set_precision(
+        &mut self,
+        lam: Vec<f64>,
+        ctx: &UpdateCtx,
+        effect: &mut UpdateEffect,
+    ) -> bool {
+        let old = std::mem::replace(&mut self.mat, lam);
         match self.factor_precision() {
             Some(fl) => {
-                effect.repaired |= floored || fl;
+                effect.repaired |= fl;
                 effect.changed = true;
                 effect.refreshed = Some(0.0);
+                true
             }
             None => {
                 self.mat = old;
                 self.refresh_or_reset(ctx, effect);
                 effect.pd_violation = true;
+                false
             }
         }
     }

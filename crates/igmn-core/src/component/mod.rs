@@ -320,11 +320,9 @@ impl Component {
             }
             Engine::Fast => {
                 self.materialize();
-                let Some(mut cov) = linalg::spd_inverse(&self.mat, d) else {
-                    return;
-                };
-                if linalg::floor_covariance(&mut cov, d, floor) {
-                    self.set_covariance(cov, ctx, effect);
+                let mut lam = self.mat.clone();
+                if linalg::floor_precision(&mut lam, d, floor) {
+                    self.set_precision(lam, ctx, effect);
                 }
             }
         }
