@@ -211,21 +211,30 @@ impl Igmn {
             };
             keys.push((if bound.is_nan() { f64::INFINITY } else { bound }, j));
         }
-        // Decreasing bound, ties by index: a total order (f64::total_cmp's, as integers), so
-        // the result does not depend on the algorithm. Only the first `SORTED` need an order
-        // (a recall rarely gets past them); the rest follow, all with smaller bounds.
-        let key = |&(b, j): &(f64, usize)| {
+        // Decreasing bound, ties by index: a total order (f64::total_cmp's, as integers,
+        // complemented so that ascending is decreasing), so the result does not depend on the
+        // algorithm. Only the first `SORTED` need an order (a recall rarely gets past them);
+        // the rest follow in index order, all with smaller bounds.
+        let order = |b: f64| {
             let bits = b.to_bits() as i64;
-            let ordered = bits ^ (((bits >> 63) as u64) >> 1) as i64;
-            (std::cmp::Reverse(ordered), j)
+            !(bits ^ (((bits >> 63) as u64) >> 1) as i64)
         };
-        if k > SORTED {
-            keys.select_nth_unstable_by_key(SORTED - 1, key);
-            keys[..SORTED].sort_unstable_by_key(key);
-            keys[SORTED..].sort_unstable_by_key(|&(_, j)| j);
+        let keyed: Vec<(i64, usize)> = keys.iter().map(|&(b, j)| (order(b), j)).collect();
+        let ranked: Vec<(i64, usize)> = if k > SORTED {
+            // The SORTED-th key, then one pass in index order: the keys up to it (exactly
+            // SORTED, the keys being distinct) sorted, the rest as they come.
+            let mut sel = keyed.clone();
+            let kth = *sel.select_nth_unstable(SORTED - 1).1;
+            let mut top: Vec<(i64, usize)> = keyed.iter().copied().filter(|x| *x <= kth).collect();
+            top.sort_unstable();
+            top.extend(keyed.iter().copied().filter(|x| *x > kth));
+            top
         } else {
-            keys.sort_unstable_by_key(key);
-        }
+            let mut all = keyed;
+            all.sort_unstable();
+            all
+        };
+        let keys: Vec<(f64, usize)> = ranked.iter().map(|&(_, j)| keys[j]).collect();
         let mut rec = Vec::with_capacity(k * w);
         for &(_, j) in &keys {
             rec.extend_from_slice(&recs[j * w..(j + 1) * w]);

@@ -266,6 +266,9 @@ pub(crate) fn posterior_from_log(log_joint: &[f64], out: &mut [f64]) {
     posterior_into(log_joint, std::iter::repeat(1.0), out, false);
 }
 
+/// An exponent below which `exp` is exactly +0.
+const UNDERFLOW: f64 = -746.0;
+
 /// Posterior from log densities and priors ∝ sp: p_j ∝ sp_j · exp(log p(z|j) − max), which
 /// needs one exponential per component and no logarithm.
 pub(crate) fn posterior_into(
@@ -280,7 +283,8 @@ pub(crate) fn posterior_into(
         let raw = |shift: f64, floor: f64, out: &mut [f64]| -> f64 {
             let mut s = 0.0;
             for ((p, l), w) in out.iter_mut().zip(log_dens).zip(sp.clone()) {
-                let like = (l - shift).exp();
+                let x = l - shift;
+                let like = if x < UNDERFLOW { 0.0 } else { x.exp() };
                 let like = if like.is_nan() { 0.0 } else { like };
                 *p = w * (like + floor);
                 s += *p;
@@ -308,10 +312,33 @@ pub(crate) fn posterior_into(
     }
     let mut s = 0.0;
     for ((p, l), w) in out.iter_mut().zip(log_dens).zip(sp) {
-        *p = w * (l - m).exp();
+        let x = l - m;
+        // Below −746, exp rounds to +0 (the smallest subnormal is e^−744.4): the same bits
+        // without the call, whose underflow path is slow (most components of a map are that
+        // far from a reading).
+        *p = if x < UNDERFLOW { 0.0 } else { w * x.exp() };
         s += *p;
     }
     for p in out.iter_mut() {
         *p /= s;
+    }
+}
+
+#[cfg(test)]
+mod underflow_tests {
+    use super::UNDERFLOW;
+
+    #[test]
+    fn exp_is_plus_zero_below_the_cut_and_not_far_above_it() {
+        for x in [
+            UNDERFLOW,
+            UNDERFLOW - 1e-9,
+            -800.0,
+            -1e300,
+            f64::NEG_INFINITY,
+        ] {
+            assert_eq!(x.exp().to_bits(), 0, "exp({x})");
+        }
+        assert!((UNDERFLOW + 2.0).exp() > 0.0);
     }
 }
