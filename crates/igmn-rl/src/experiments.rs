@@ -185,6 +185,36 @@ impl IgmnPendulum {
             ..IgmnPendulum::paper()
         }
     }
+
+    /// The settings in words (for reports).
+    pub fn describe(&self) -> String {
+        let actions = match &self.actions {
+            PendulumActions::Paper => "eq. 5's Q_max strategy".to_string(),
+            PendulumActions::Discrete(l) => format!("discrete torques {l:?} N·m"),
+            PendulumActions::Search { levels, refine } => {
+                format!("continuous torques by search (a grid of {levels}, {refine} refinements)")
+            }
+        };
+        let explore = match self.exploration_halflife {
+            Some(h) => format!("ε-greedy {} halving every {h} episodes", self.epsilon),
+            None => format!("ε-greedy {}", self.epsilon),
+        };
+        format!(
+            "{actions}, {explore}, {}-step {} returns ({} s), δ {}, observing {}",
+            self.n_step,
+            match self.target {
+                crate::Target::Sarsa => "SARSA",
+                crate::Target::QLearning => "Q-learning",
+            },
+            self.n_step as f64 * self.decision_steps as f64 * 0.02,
+            self.network.delta,
+            if self.cos_sin {
+                "(cos θ, sin θ, ω)"
+            } else {
+                "(θ, ω)"
+            }
+        )
+    }
 }
 
 /// The paper preset for the agent's regions (state, action, q): the error of q.

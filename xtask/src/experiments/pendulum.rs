@@ -279,7 +279,7 @@ pub fn results_json(r: &Results) -> serde_json::Value {
     if let Some(o) = igmn.as_object_mut() {
         o.insert(
             "variant".into(),
-            "ours: continuous torques by search, 10-step SARSA, (cos θ, sin θ, ω), δ 0.05".into(),
+            format!("ours: {}", IgmnPendulum::ours().describe()).into(),
         );
     }
     let k = 20.min(r.settings.episodes);
@@ -503,18 +503,18 @@ pub fn report(r: &Results, figure: &str) -> String {
         "Doya's pendulum (m = l = 1, g = 9.81, μ = 0.01, |u| ≤ 5 N·m, Δt = 0.02 s, 20 s episodes \
          from θ(0) ~ U[−π, π], ω(0) = 0, ended early when |θ| > 5π), {} seeds × {} episodes per \
          method; every method meets the same initial angles. **IGMN (ours, the headline)**: the \
-         paper preset's rule (the Q region's error, ε_max = 0.1) with δ = 0.05, continuous \
-         torques by search — the largest recalled Q̂ among a grid of 5 torques and two \
-         refinements around the best — ε-greedy 0.3 halving every 30 episodes, 10-step \
-         SARSA returns (1 s), a decision every 0.1 s with γ = 0.9, reward the mean cos θ of the \
-         decision, observing (cos θ, sin θ, ω). **The paper's agent** (eq. 5, the Q_max \
+         paper preset's rule (the Q region's error, ε_max = 0.1) with {} — the search takes the \
+         largest recalled Q̂ among the grid's torques and refines around the best — a decision \
+         every 0.1 s with γ = 0.9, reward the mean cos θ of the decision. **The paper's agent** (eq. 5, the Q_max \
          strategy, with the paper preset and δ = 0.01) is the first variant below. **Doya's \
          actor-critic** is our reimplementation (docs/rl.md: 15 × 15 NGnet over θ and \
          ω ∈ ±2π, τ = 1 s, κ = 0.1 s, η_V = 1, η_A = 5, σ₀ = 0.5, noise filtered with \
          τ_n = 0.1 s); the paper's Figure 6b is Doya's own published curve, not this one. \
          Intervals: 95 % over the seeds, Student's t.\n\n\
          | number | paper | ours |\n|---|---:|---:|\n",
-        s.seeds, s.episodes
+        s.seeds,
+        s.episodes,
+        IgmnPendulum::ours().describe()
     ));
     out.push_str(&format!(
         "| IGMN units added (mean over seeds) | 109.41 (the paper's agent) | ours {:.1}; the paper's agent: see the variants |\n",
