@@ -2,7 +2,8 @@
 //! program (the experiment's agent, `episodes` episodes of seed 0) attributes the instructions.
 //! `cargo run --release -p igmn-rl --features experiments --example soccer_profile -- 10`;
 //! `-- 10 paper` runs the paper's agent (eq. 5) instead, with the rule of the readings grid's
-//! slowest soccer row (σ² = δ·range², χ² β 0.1, variance floor 1, 0.5 s decisions).
+//! slowest soccer row (σ² = δ·range², χ² β 0.1, variance floor 1, 0.5 s decisions); `-- 10
+//! preset` the paper's agent with the paper preset (0.5 s decisions).
 
 use igmn_core::{IgmnConfig, Novelty, Removal, Spread};
 use igmn_rl::soccer::{IgmnSoccer, soccer_run};
@@ -19,6 +20,7 @@ fn main() {
                 .novelty(Novelty::ChiSquare { beta: 0.1 }),
             10,
         ),
+        Some("preset") => IgmnSoccer::paper(IgmnConfig::paper(Vec::new()), 10),
         _ => IgmnSoccer::default(),
     };
     let run = soccer_run(&agent, 0, episodes, &|| {}).expect("a run");

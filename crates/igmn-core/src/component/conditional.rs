@@ -98,7 +98,14 @@ impl Component {
         buf: &mut Vec<f64>,
     ) -> Option<Conditional> {
         let d = self.dim();
-        let lam = self.true_mat();
+        // Λ's entries as `true_mat` would give them (a pending rank-one update applied with
+        // the same arithmetic, entry by entry), without copying the D × D matrix.
+        let (mat, pend) = (&self.mat, self.pending.map(|p| (p.sigma, p.scale)));
+        let pv = &self.pending_v;
+        let lam = |i: usize, j: usize| match pend {
+            None => mat[i * d + j],
+            Some((sigma, scale)) => (mat[i * d + j] - sigma * pv[i] * pv[j]) * scale,
+        };
         let (na, nb, no) = (a.len(), b.len(), o.len());
         let nm = na + nb;
         let need = nm * nm + no * no + no + na + 2 * nb * nb + 2 * nb;
@@ -115,15 +122,34 @@ impl Component {
         let scratch = &mut rest[..nb * nb];
         // P = precision of the marginal over M = A ∪ B (A first), the Schur complement of Λ_OO.
         let m_at = |k: usize| if k < na { a[k] } else { b[k - na] };
-        for r in 0..nm {
+        let gather = |row: &[f64], p_row: &mut [f64]| {
+            let (pa, pb) = p_row.split_at_mut(na);
+            for (x, &j) in pa.iter_mut().zip(a) {
+                *x = row[j];
+            }
+            for (x, &j) in pb.iter_mut().zip(b) {
+                *x = row[j];
+            }
+        };
+        for (r, p_row) in p.chunks_exact_mut(nm).enumerate() {
             let mr = m_at(r);
-            for c in 0..nm {
-                p[r * nm + c] = lam[mr * d + m_at(c)];
+            match pend {
+                // Row mr of Λ, read straight (the usual case: nothing pending).
+                None => gather(&mat[mr * d..(mr + 1) * d], p_row),
+                Some(_) => {
+                    for (c, x) in p_row.iter_mut().enumerate() {
+                        *x = lam(mr, m_at(c));
+                    }
+                }
             }
         }
         let mut log_det_mm = self.log_det;
         if no > 0 {
-            linalg::gather(&lam, d, o, o, loo);
+            for (r, &oi) in o.iter().enumerate() {
+                for (c, &oj) in o.iter().enumerate() {
+                    loo[r * no + c] = lam(oi, oj);
+                }
+            }
             if !linalg::cholesky_in_place(loo, no) {
                 return None;
             }
@@ -132,14 +158,14 @@ impl Component {
             for cj in 0..nm {
                 let mj = m_at(cj);
                 for (r, &oi) in o.iter().enumerate() {
-                    col[r] = lam[oi * d + mj];
+                    col[r] = lam(oi, mj);
                 }
                 linalg::chol_solve(loo, no, col);
                 for ri in 0..nm {
                     let mi = m_at(ri);
                     let mut s = 0.0;
                     for (r, &oi) in o.iter().enumerate() {
-                        s += lam[mi * d + oi] * col[r];
+                        s += lam(mi, oi) * col[r];
                     }
                     p[ri * nm + cj] -= s;
                 }
