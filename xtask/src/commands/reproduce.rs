@@ -302,6 +302,20 @@ pub fn run(names: &[String], quick: bool, out: Option<PathBuf>) -> Result<(), St
             }
         }
     }
+    // Each experiment's share of the run, and the machine's speed on a fixed workload.
+    let total: f64 = timings
+        .values()
+        .filter_map(|e| e.get("wall_s").and_then(|w| w.as_f64()))
+        .sum();
+    for e in timings.values_mut() {
+        if let Some(o) = e.as_object_mut()
+            && let Some(w) = o.get("wall_s").and_then(|w| w.as_f64())
+        {
+            let share = if total > 0.0 { w / total } else { 0.0 };
+            o.insert("share".into(), ((share * 1000.0).round() / 1000.0).into());
+        }
+    }
+    timings.insert("calibration".into(), calibration()?);
     write(
         &timings_path,
         &format!(
@@ -745,6 +759,50 @@ fn beyond(dir: &Path) -> String {
     }
 }
 
+/// A fixed single-thread workload, timed after each run: this machine's speed varies by up to
+/// 1.7× from one day to the next on unchanged code, so two runs' wall times compare only
+/// relative to it. Learning the same 20,000 vectors (D = 11, 200 clusters, a deterministic
+/// stream) into a new network, µs per vector, the best of 5.
+fn calibration() -> Result<serde_json::Value, String> {
+    use igmn_core::{Igmn, IgmnConfig, Novelty, Parallelism, Region};
+    const N: usize = 20_000;
+    let mut best = f64::INFINITY;
+    let mut units = 0;
+    for _ in 0..5 {
+        let cfg = IgmnConfig::classic(vec![Region::uniform("x", 11, 0.0, 1.0)])
+            .delta(0.03)
+            .novelty(Novelty::ChiSquare { beta: 0.1 })
+            .parallelism(Parallelism::Sequential);
+        let mut net = Igmn::new(cfg).map_err(|e| e.to_string())?;
+        let t0 = Instant::now();
+        // 200 fixed centres, each vector one of them plus a spread of 0.03 (xorshift draws).
+        let mut x = 0x9e37_79b9_7f4a_7c15u64;
+        let mut draw = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let centres: Vec<f64> = (0..200 * 11).map(|_| 0.1 + 0.8 * draw()).collect();
+        for _ in 0..N {
+            let c = (draw() * 200.0) as usize;
+            let z: Vec<f64> = (0..11)
+                .map(|k| centres[c * 11 + k] + 0.03 * (draw() - 0.5))
+                .collect();
+            net.learn(&z).map_err(|e| e.to_string())?;
+        }
+        best = best.min(t0.elapsed().as_secs_f64() * 1e6 / N as f64);
+        units = net.len();
+    }
+    Ok(serde_json::json!({
+        "what": format!(
+            "learning {N} fixed vectors of D = 11 (200 clusters) into a new network (δ 0.03, χ² β 0.1; {units} \
+             components at the end), one thread, best of 5"
+        ),
+        "us_per_vector": (best * 100.0).round() / 100.0,
+    }))
+}
+
 /// The outcome's line on the run itself: full or quick, and its wall time.
 fn run_line(dir: &Path) -> String {
     let Some(t) = std::fs::read_to_string(dir.join("timings.json"))
@@ -763,9 +821,19 @@ fn run_line(dir: &Path) -> String {
         .values()
         .filter_map(|e| e.get("wall_s").and_then(|w| w.as_f64()))
         .sum();
+    let calibration = t
+        .pointer("/calibration/us_per_vector")
+        .and_then(|c| c.as_f64())
+        .map(|c| {
+            format!(
+                "; the machine's speed that day: {c:.2} µs per vector on the fixed calibration \
+                 workload (`timings.json`; wall times of two runs compare only relative to it)"
+            )
+        })
+        .unwrap_or_default();
     format!(
         "- **This run**: {} of `cargo xtask reproduce`, {:.0} min of experiments on this \
-         2-core machine (each one's share in `timings.json`).\n",
+         2-core machine (each one's share in `timings.json`){calibration}.\n",
         if quick {
             "a `--quick` run (fewer seeds, episodes and laps: not the reproduction's numbers)"
         } else {
