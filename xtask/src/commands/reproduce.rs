@@ -129,7 +129,7 @@ const EXPERIMENTS: &[Experiment] = &[
     Experiment {
         name: "readings",
         about: "one reading of the learning rule: a grid of readings on the cheap form of the paper's six counts",
-        full_s: 345,
+        full_s: 315,
         quick_s: 30,
         run: readings,
     },
@@ -143,21 +143,21 @@ const EXPERIMENTS: &[Experiment] = &[
     Experiment {
         name: "pendulum",
         about: "pendulum swing-up: IGMN agent vs Doya's actor-critic, t_up per episode (paper Fig. 6)",
-        full_s: 110,
+        full_s: 115,
         quick_s: 4,
         run: pendulum,
     },
     Experiment {
         name: "soccer",
         about: "robot soccer: lead the ball into the goal from 8 sonars, 30 seeds x 1000 episodes (paper Figs. 7-8)",
-        full_s: 2045,
+        full_s: 1805,
         quick_s: 7,
         run: soccer,
     },
     Experiment {
         name: "mapping",
         about: "feature-based mapping: simulated laser and sonar loops, the Intel lab log (paper Figs. 11-16), igmn map on four CARMEN logs",
-        full_s: 55,
+        full_s: 70,
         quick_s: 45,
         run: mapping,
     },
