@@ -891,6 +891,11 @@ pub(crate) fn sym_eigen(m: &[f64], n: usize) -> Option<(Vec<f64>, Vec<f64>)> {
 /// eigenvalue of F^(½)·Λ·F^(½) above 1 is set to 1 — the same C ⪰ F, without inverting Λ to C
 /// and back. Returns whether Λ changed; leaves it unchanged when the decomposition fails.
 pub(crate) fn floor_precision(p: &mut [f64], n: usize, floor: &[f64]) -> bool {
+    // A floor entry that underflowed to 0 (or is not a number) floors nothing, as in
+    // [`floor_covariance`], whose decomposition then fails.
+    if !floor.iter().all(|&f| f > 0.0 && f.is_finite()) {
+        return false;
+    }
     let r: Vec<f64> = floor.iter().map(|f| f.sqrt()).collect();
     let mut s = vec![0.0; n * n];
     for i in 0..n {

@@ -224,3 +224,32 @@ fn chi2_quantile_rejects_bad_arguments() {
     let q = igmn_core::chi2_quantile(0.9, 2.0).unwrap();
     assert!((q - 4.605_170_185_988_092).abs() < 1e-9);
 }
+
+/// A conditional with nothing given and nothing asked (the prior over the components, the log
+/// likelihood of no values) panicked in the fast engine once the marginal's rows were gathered
+/// by chunks of the (empty) marginal's width; the naive engine and the code before gave the
+/// prior and log 1.
+#[test]
+fn nothing_given_gives_the_prior_in_both_engines() {
+    for engine in [Engine::Fast, Engine::Naive] {
+        let cfg = IgmnConfig::classic(vec![
+            Region::uniform("x", 1, 0.0, 1.0),
+            Region::uniform("y", 1, 0.0, 1.0),
+        ])
+        .engine(engine);
+        let mut net = Igmn::new(cfg).unwrap();
+        for i in 0..50 {
+            let x = i as f64 / 50.0;
+            net.learn(&[x, (x * 6.0).sin() * 0.5 + 0.5]).unwrap();
+        }
+        let none: [&str; 0] = [];
+        let prior = net.posterior_given(&none, &[]).unwrap();
+        assert_eq!(prior.len(), net.len());
+        assert!((prior.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+        let ll = net.log_likelihood_given(&none, &[]).unwrap();
+        assert!(
+            ll.abs() < 1e-12,
+            "{engine:?}: log likelihood of nothing {ll}"
+        );
+    }
+}

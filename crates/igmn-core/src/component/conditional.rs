@@ -131,7 +131,8 @@ impl Component {
                 *x = row[j];
             }
         };
-        for (r, p_row) in p.chunks_exact_mut(nm).enumerate() {
+        for r in 0..nm {
+            let p_row = &mut p[r * nm..(r + 1) * nm];
             let mr = m_at(r);
             match pend {
                 // Row mr of Λ, read straight (the usual case: nothing pending).
