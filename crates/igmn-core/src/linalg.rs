@@ -906,24 +906,40 @@ pub(crate) fn floor_precision(p: &mut [f64], n: usize, floor: &[f64]) -> bool {
     let Some((mu, v)) = sym_eigen(&s, n) else {
         return false;
     };
-    let high: Vec<usize> = (0..n).filter(|&k| mu[k] > 1.0).collect();
+    let high: Vec<(usize, f64)> = (0..n)
+        .filter(|&k| mu[k] > 1.0)
+        .map(|k| (k, mu[k] - 1.0))
+        .collect();
     if high.is_empty() {
         return false;
     }
     // Λ −= F^(−½)·V·diag(μ − 1)₊·Vᵀ·F^(−½), over the lifted directions only.
+    low_rank_update(p, n, &v, &high, |i, j, x, y| x - y / (r[i] * r[j]));
+    true
+}
+
+/// `m_ij ← apply(i, j, m_ij, Σ_k v_ik·w_k·v_jk)` over the (direction k, weight w_k) pairs `dirs`
+/// of the eigenvectors V (columns, row-major), on the lower triangle, mirrored to the upper:
+/// the floors' correction along the directions they lift.
+fn low_rank_update(
+    m: &mut [f64],
+    n: usize,
+    v: &[f64],
+    dirs: &[(usize, f64)],
+    apply: impl Fn(usize, usize, f64, f64) -> f64,
+) {
     for i in 0..n {
         for j in 0..=i {
-            let mut x = 0.0;
-            for &k in &high {
-                x += v[i * n + k] * (mu[k] - 1.0) * v[j * n + k];
+            let mut y = 0.0;
+            for &(k, w) in dirs {
+                y += v[i * n + k] * w * v[j * n + k];
             }
-            p[i * n + j] -= x / (r[i] * r[j]);
+            m[i * n + j] = apply(i, j, m[i * n + j], y);
             if j != i {
-                p[j * n + i] = p[i * n + j];
+                m[j * n + i] = m[i * n + j];
             }
         }
     }
-    true
 }
 
 /// Raises the eigenvalues of a covariance below a floor, in the metric of the floor: with
@@ -947,20 +963,11 @@ pub(crate) fn floor_covariance(c: &mut [f64], n: usize, floor: &[f64]) -> bool {
     // C += R·V·diag(1 − λ)₊·Vᵀ·R over the directions below the floor only: C is kept as it was
     // along every other direction (no round trip through V diag(λ) Vᵀ), and the cost is
     // O(n²) per lifted direction.
-    let low: Vec<usize> = (0..n).filter(|&k| lam[k] < 1.0).collect();
-    for i in 0..n {
-        for j in 0..=i {
-            let mut x = 0.0;
-            for &k in &low {
-                x += v[i * n + k] * (1.0 - lam[k]) * v[j * n + k];
-            }
-            let x = x * r[i] * r[j];
-            c[i * n + j] += x;
-            if j != i {
-                c[j * n + i] = c[i * n + j];
-            }
-        }
-    }
+    let low: Vec<(usize, f64)> = (0..n)
+        .filter(|&k| lam[k] < 1.0)
+        .map(|k| (k, 1.0 - lam[k]))
+        .collect();
+    low_rank_update(c, n, &v, &low, |i, j, x, y| x + y * r[i] * r[j]);
     true
 }
 
@@ -1116,18 +1123,27 @@ mod floor_tests {
         ((0..n).map(|i| a[i * n + i]).collect(), v)
     }
 
+    /// X·diag(w)·Xᵀ for an n × n X of the kernels' test values: symmetric, positive
+    /// semi-definite.
+    fn gram(n: usize, seed: u64, w: impl Fn(usize) -> f64) -> Vec<f64> {
+        let x = small_kernel_tests::vals(n * n, seed);
+        let mut m = vec![0.0; n * n];
+        for i in 0..n {
+            for j in 0..n {
+                m[i * n + j] = (0..n)
+                    .map(|k| x[i * n + k] * x[j * n + k] * w(k))
+                    .sum::<f64>();
+            }
+        }
+        m
+    }
+
     #[test]
     fn householder_ql_agrees_with_jacobi_and_reconstructs() {
         for n in 1..=14 {
             for seed in 0..10u64 {
                 // A symmetric matrix with spread eigenvalues, one with a repeated one.
-                let x = small_kernel_tests::vals(n * n, seed + 7);
-                let mut m = vec![0.0; n * n];
-                for i in 0..n {
-                    for j in 0..n {
-                        m[i * n + j] = (0..n).map(|k| x[i * n + k] * x[j * n + k]).sum::<f64>();
-                    }
-                }
+                let mut m = gram(n, seed + 7, |_| 1.0);
                 if seed == 9 {
                     m.iter_mut().for_each(|a| *a = 0.0);
                     (0..n).for_each(|i| m[i * n + i] = if i % 2 == 0 { 2.0 } else { 1.0 });
@@ -1192,16 +1208,8 @@ mod floor_tests {
         for n in 1..=12 {
             for seed in 0..8u64 {
                 // A covariance thin along some directions, a floor per dimension.
-                let x = small_kernel_tests::vals(n * n, seed + 40);
-                let mut c = vec![0.0; n * n];
-                for i in 0..n {
-                    for j in 0..n {
-                        c[i * n + j] = (0..n)
-                            .map(|k| x[i * n + k] * x[j * n + k] * 0.1f64.powi(k as i32 % 4))
-                            .sum::<f64>();
-                    }
-                    c[i * n + i] += 1e-6;
-                }
+                let mut c = gram(n, seed + 40, |k| 0.1f64.powi(k as i32 % 4));
+                (0..n).for_each(|i| c[i * n + i] += 1e-6);
                 let floor: Vec<f64> = (0..n).map(|i| 0.05 * (1.0 + i as f64 / n as f64)).collect();
                 let mut lam = spd_inverse(&c, n).expect("positive definite");
                 let mut by_cov = c.clone();
