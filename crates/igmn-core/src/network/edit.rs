@@ -105,6 +105,13 @@ impl Igmn {
     /// into the global one): inserted, or merged into the nearest existing component
     /// ([`Absorb::MergeWithin`]). Returns, per component of `other` in order, the id it now
     /// lives under here. On error nothing changes.
+    ///
+    /// `other`'s history becomes part of this network's, as if its vectors had been learned
+    /// after this network's own: its counters ([`Igmn::stats`]: vectors learned, components
+    /// created and removed, repairs …) are added to these, and each incoming component keeps
+    /// the number of vectors it has seen since its creation, so that the rate rule of removal
+    /// ([`crate::Removal::Rate`]) judges it as `other` would have (a merged component keeps
+    /// the older of the two creations).
     pub fn absorb(&mut self, other: &Igmn, how: Absorb) -> Result<Vec<u64>> {
         let same = self.cfg.regions().len() == other.cfg.regions().len()
             && self
@@ -128,6 +135,8 @@ impl Igmn {
             });
         }
         let engine = self.engine();
+        // Where `other`'s history starts in this network's count of vectors.
+        let base = self.stats.learned;
         let mut comps = self.comps.clone();
         let mut next_id = self.next_id;
         let mut ids = Vec::with_capacity(other.len());
@@ -174,21 +183,25 @@ impl Igmn {
                     let m = here[j].merge(&g)?;
                     let age = comps[j].age.max(v.age());
                     let id = comps[j].id;
+                    let born = comps[j].born.min(base + v.comp.born);
                     comps[j] =
                         Component::from_gaussian(id, &m.mean, &m.cov, m.weight, age, engine)?;
+                    comps[j].born = born;
                     traces[j] = trace(&m);
                     here[j] = m;
                     ids.push(id);
                 }
                 None => {
-                    comps.push(Component::from_gaussian(
+                    let mut c = Component::from_gaussian(
                         next_id,
                         &g.mean,
                         &g.cov,
                         g.weight,
                         v.age(),
                         engine,
-                    )?);
+                    )?;
+                    c.born = base + v.comp.born;
+                    comps.push(c);
                     traces.push(tg);
                     here.push(g);
                     ids.push(next_id);
@@ -198,6 +211,14 @@ impl Igmn {
         }
         self.comps = comps;
         self.next_id = next_id;
+        let (st, o) = (&mut self.stats, &other.stats);
+        st.learned += o.learned;
+        st.created += o.created;
+        st.removed += o.removed;
+        st.pd_violations += o.pd_violations;
+        st.refreshes += o.refreshes;
+        st.repairs += o.repairs;
+        st.max_log_det_drift = st.max_log_det_drift.max(o.max_log_det_drift);
         self.touch();
         Ok(ids)
     }
@@ -363,5 +384,57 @@ impl Igmn {
         }
         self.touch();
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::{Absorb, Igmn, IgmnConfig, Novelty, Region, Removal};
+
+    /// A network with the rate rule of removal that has learned `n` vectors of a zig-zag.
+    fn learned(n: usize, phase: f64) -> Igmn {
+        let mut net = Igmn::new(
+            IgmnConfig::classic(vec![Region::uniform("x", 2, 0.0, 1.0)])
+                .delta(0.05)
+                .novelty(Novelty::ChiSquare { beta: 0.1 })
+                .removal(Removal::Rate { rho: 0.01 }),
+        )
+        .unwrap();
+        for i in 0..n {
+            let t = (i as f64 * 0.37 + phase).fract();
+            net.learn(&[t, (3.0 * t).fract()]).unwrap();
+        }
+        net
+    }
+
+    #[test]
+    fn absorbing_adds_the_history_and_keeps_each_components_count_of_vectors_seen() {
+        for how in [Absorb::Insert, Absorb::MergeWithin(0.05)] {
+            let (mut a, b) = (learned(150, 0.0), learned(90, 0.5));
+            let (sa, sb) = (a.stats().clone(), b.stats().clone());
+            let born_a: Vec<u64> = a.comps.iter().map(|c| c.born).collect();
+            let ids = a.absorb(&b, how).unwrap();
+            let st = a.stats();
+            assert_eq!(st.learned, sa.learned + sb.learned);
+            assert_eq!(st.created, sa.created + sb.created);
+            assert_eq!(st.removed, sa.removed + sb.removed);
+            for (cb, id) in b.comps.iter().zip(&ids) {
+                let c = a.comps.iter().find(|c| c.id == *id).unwrap();
+                // Vectors seen since creation: as in `b` for an inserted component, the
+                // older creation's for a merged one.
+                let seen_b = sb.learned - cb.born;
+                let seen = st.learned - c.born;
+                match a.comps.iter().position(|c| c.id == *id) {
+                    Some(j) if j < born_a.len() => {
+                        assert_eq!(seen, (st.learned - born_a[j]).max(seen_b))
+                    }
+                    _ => assert_eq!(seen, seen_b),
+                }
+            }
+            // Consistent with what the loader checks, and learning goes on.
+            let back = Igmn::from_bytes(&a.to_bytes().unwrap()).unwrap();
+            assert_eq!(back, a);
+            a.learn(&[0.3, 0.9]).unwrap();
+        }
     }
 }
