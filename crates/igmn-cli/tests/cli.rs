@@ -487,17 +487,21 @@ fn removal_compact_and_refine_end_to_end() {
     ]));
     let k = components_of(model);
     assert!(k > 3, "without removal a pass keeps its fragments: {k}");
+    let refused = dir.path("x.igmn");
     let err = run(&[
         "learn",
         data,
         "--model",
-        "x.igmn",
+        refused.to_str().unwrap(),
         "--range-from-data",
         "--rho",
         "2",
     ]);
     assert!(!err.status.success());
     assert!(String::from_utf8_lossy(&err.stderr).contains("rho"));
+    // A refused new model leaves nothing behind, not even its lock file.
+    assert!(!refused.exists());
+    assert!(!dir.path("x.igmn.lock").exists());
     // Compact needs a stopping rule.
     assert!(!run(&["compact", "--model", model]).status.success());
     let before = std::fs::read(model).unwrap();
