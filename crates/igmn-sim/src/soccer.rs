@@ -129,7 +129,11 @@ impl Soccer {
     /// A task on the standard field (call `reset` to start).
     pub fn new(params: SoccerParams) -> Self {
         let world = World::soccer_field();
-        let robot = Robot::new(RobotParams::pioneer(), world.start, 0);
+        // The task's wheel-speed limit from the start: the action bounds are read before the
+        // first reset (a learner's action domain, a baseline's speed).
+        let mut robot_params = RobotParams::pioneer();
+        robot_params.max_wheel_speed = params.max_wheel_speed;
+        let robot = Robot::new(robot_params, world.start, 0);
         Soccer {
             params,
             robot,

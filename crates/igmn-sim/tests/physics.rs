@@ -212,6 +212,26 @@ fn soccer_times_out_after_t_max() {
     assert!((g.step_reward() - rate * 0.05).abs() < 1e-12);
 }
 
+/// The action bounds are the task's wheel-speed limit from the start: a learner or a baseline
+/// reads them before the first reset (until 2026-12-19 they were the Pioneer's 1.2 m/s there,
+/// and the robot clamped every command to 0.3 m/s once an episode began).
+#[test]
+fn the_action_bounds_are_the_tasks_limit_before_and_after_a_reset() {
+    for limit in [SOCCER_WHEEL_SPEED, 0.5] {
+        let mut g = Soccer::new(SoccerParams {
+            max_wheel_speed: limit,
+            ..SoccerParams::default()
+        });
+        assert_eq!(g.action_bounds(), vec![(-limit, limit); 2]);
+        g.reset(1);
+        assert_eq!(g.action_bounds(), vec![(-limit, limit); 2]);
+        // A command at the bound drives at the bound: nothing beyond it is clamped away.
+        let x0 = g.robot.pose.x;
+        g.step(&[limit, limit]).unwrap();
+        assert!((g.robot.pose.x - x0 - limit * g.params.dt).abs() < 1e-9);
+    }
+}
+
 /// The wheel-speed limit of the task makes the fastest episode about the paper's 60 s: the
 /// scripted player on the true state, over 30 ball placements.
 #[test]
