@@ -355,6 +355,10 @@ enum Cmd {
         /// Columns not to use (e.g. a label), comma-separated.
         #[arg(long, value_delimiter = ',')]
         ignore: Vec<String>,
+        /// Text columns learned as classes, as `igmn learn --classes` learns them (one region
+        /// of 0/1 indicators per column, its classes found in a first pass), comma-separated.
+        #[arg(long, value_delimiter = ',')]
+        classes: Vec<String>,
         /// No progress bar, no recommendation on stderr.
         #[arg(long)]
         quiet: bool,
@@ -819,8 +823,9 @@ fn main() {
             holdout,
             max_k,
             ignore,
+            classes,
             quiet,
-        } => igmn_cli::tune::tune(&data, rows, holdout, max_k, &ignore, quiet),
+        } => igmn_cli::tune::tune(&data, rows, holdout, max_k, &ignore, &classes, quiet),
         Cmd::Inspect {
             model,
             json,

@@ -92,6 +92,7 @@ pub fn tune(
     holdout: f64,
     max_k: usize,
     ignore: &[String],
+    classes: &[String],
     quiet: bool,
 ) -> Result<()> {
     if !(holdout > 0.0 && holdout < 1.0) {
@@ -99,11 +100,43 @@ pub fn tune(
     }
     let mut table = Table::open(data)?;
     let ignored = crate::run::ignored_columns(ignore, table.header(), table.name())?;
-    let cols: Vec<usize> = (0..table.header().len())
-        .filter(|c| !ignored.contains(c))
+    let class_cols = crate::run::ignored_columns(classes, table.header(), table.name())?;
+    if let Some(&c) = class_cols.iter().find(|c| ignored.contains(c)) {
+        return Err(CliError::Usage(format!(
+            "column `{}` is both a --classes column and --ignore'd",
+            table.header()[c]
+        )));
+    }
+    let numeric: Vec<usize> = (0..table.header().len())
+        .filter(|c| !ignored.contains(c) && !class_cols.contains(c))
         .collect();
-    let names: Vec<String> = cols.iter().map(|&c| table.header()[c].clone()).collect();
-    let d = names.len();
+    // Each class column as `igmn learn --classes` learns it: one region of 0/1 indicators,
+    // one per class found in a first pass over the file.
+    let mut class_regions: Vec<(String, Vec<usize>, Vec<String>)> = Vec::new();
+    if !class_cols.is_empty() {
+        if table.is_stdin() {
+            return Err(CliError::Usage(
+                "--classes finds the classes in a first pass over a file; standard input can \
+                 be read only once"
+                    .into(),
+            ));
+        }
+        let found = crate::run::classes_in(&[data.to_string()], &class_cols)?;
+        table = Table::open(data)?;
+        for (&c, found) in class_cols.iter().zip(found) {
+            let name = table.header()[c].clone();
+            let cols = table.one_hot(&name, found.clone())?;
+            let labels = found
+                .iter()
+                .map(|k| crate::table::class_column(&name, k))
+                .collect();
+            class_regions.push((name, cols, labels));
+        }
+    }
+    let mut cols = numeric.clone();
+    cols.extend(class_regions.iter().flat_map(|r| r.1.iter().copied()));
+    let names: Vec<String> = numeric.iter().map(|&c| table.header()[c].clone()).collect();
+    let d = cols.len();
     let mut rows: Vec<Vec<f64>> = Vec::new();
     let mut z = vec![0.0; d];
     while rows.len() < max_rows && table.next_row(&cols, &mut z)? {
@@ -115,7 +148,7 @@ pub fn tune(
             msg: format!("{} rows: tune needs at least 10", rows.len()),
         });
     }
-    let mut regions = Vec::with_capacity(d);
+    let mut regions = Vec::with_capacity(names.len() + class_regions.len());
     for (i, name) in names.iter().enumerate() {
         let lo = rows.iter().map(|r| r[i]).fold(f64::INFINITY, f64::min);
         let hi = rows.iter().map(|r| r[i]).fold(f64::NEG_INFINITY, f64::max);
@@ -125,6 +158,12 @@ pub fn tune(
             )));
         }
         regions.push(Region::new(name.clone(), vec![lo], vec![hi]).with_labels(vec![name.clone()]));
+    }
+    for (name, cols, labels) in &class_regions {
+        let k = cols.len();
+        regions.push(
+            Region::new(name.clone(), vec![0.0; k], vec![1.0; k]).with_labels(labels.clone()),
+        );
     }
     let cut = ((rows.len() as f64) * (1.0 - holdout)).round() as usize;
     let (train, test) = rows.split_at(cut.clamp(1, rows.len() - 1));
@@ -249,11 +288,14 @@ pub fn tune(
         } else {
             ""
         };
-        let ig = if ignore.is_empty() {
+        let mut ig = if ignore.is_empty() {
             String::new()
         } else {
             format!(" --ignore {}", ignore.join(","))
         };
+        if !classes.is_empty() {
+            ig.push_str(&format!(" --classes {}", classes.join(",")));
+        }
         eprintln!(
             "{} training rows, {} held out; best held-out mean log-likelihood {:.4} with K = {}:\n  igmn learn {file} --model MODEL --range-from-data{nh}{ig} {}",
             train.len(),

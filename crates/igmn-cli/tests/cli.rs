@@ -1076,6 +1076,36 @@ fn second_review_findings() {
     let out = run(&["tune", data, "--ignore", "label"]);
     ok(&out);
     assert!(String::from_utf8_lossy(&out.stderr).contains("--ignore label"));
+    // Or with the label learned as classes, as `learn --classes` would: the recommended
+    // command says so and runs as printed.
+    let out = run(&["tune", data, "--classes", "label"]);
+    ok(&out);
+    let advice = String::from_utf8_lossy(&out.stderr).to_string();
+    let cmd = advice
+        .lines()
+        .find_map(|l| l.trim().strip_prefix("igmn learn "))
+        .expect("a recommended command");
+    assert!(cmd.contains("--classes label"), "{cmd}");
+    let mc = dir.path("mc.igmn");
+    let cmd = cmd.replace("MODEL", mc.to_str().unwrap());
+    let mut args: Vec<&str> = vec!["learn"];
+    args.extend(cmd.split_whitespace());
+    args.push("--quiet");
+    ok(&run(&args));
+    assert!(components_of(mc.to_str().unwrap()) > 0);
+    let json = ok(&run(&[
+        "inspect",
+        "--model",
+        mc.to_str().unwrap(),
+        "--json",
+    ]));
+    assert!(
+        json.contains("\"label\""),
+        "a class region named label: {json}"
+    );
+    let both = run(&["tune", data, "--classes", "label", "--ignore", "label"]);
+    assert!(!both.status.success());
+    assert!(String::from_utf8_lossy(&both.stderr).contains("both a --classes column"));
     let mut child = bin()
         .args(["tune", data, "--ignore", "label", "--quiet"])
         .stdout(Stdio::piped())

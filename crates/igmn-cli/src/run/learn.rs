@@ -427,7 +427,7 @@ fn learn_in_parallel(
 
 /// The classes of each of `cols` (text columns) in a first pass over the files, sorted; a
 /// column with a single class is an error (there is nothing to tell apart).
-fn classes_in(paths: &[String], cols: &[usize]) -> Result<Vec<Vec<String>>> {
+pub(crate) fn classes_in(paths: &[String], cols: &[usize]) -> Result<Vec<Vec<String>>> {
     let path = paths[0].as_str();
     let mut sets = vec![std::collections::BTreeSet::new(); cols.len()];
     let mut t = Table::open(path)?;
