@@ -719,14 +719,80 @@ fn hypot_det(a: f64, b: f64) -> f64 {
 /// reduction to tridiagonal form and the implicit QL iteration (the EISPACK `tred2` / `tql2`
 /// pair), plain scalar loops in a fixed order, so bit-identical across machines. About
 /// (4/3 + 3)·n³ operations against cyclic Jacobi's ≈ 6n³ per sweep times 6–10 sweeps. Returns
-/// (eigenvalues, row-major V with the eigenvectors as columns), `m = V diag(λ) Vᵀ`; `None` if
-/// it meets a non-finite value or an eigenvalue takes more than 30 iterations.
+/// (eigenvalues, row-major V with the eigenvectors as columns), `m = V diag(λ) Vᵀ`. Should an
+/// eigenvalue take more than 30 QL iterations (EISPACK's limit; not met in practice), cyclic
+/// Jacobi rotations, slower but convergent for any finite symmetric matrix, decide instead, so
+/// a floor is never skipped for want of a decomposition. `None` only for a non-finite value.
 pub(crate) fn sym_eigen(m: &[f64], n: usize) -> Option<(Vec<f64>, Vec<f64>)> {
+    sym_eigen_capped(m, n, 30)
+}
+
+/// [`sym_eigen`] with the QL iterations per eigenvalue capped at `cap` before the Jacobi
+/// fallback (a cap of 0 forces the fallback: its test).
+fn sym_eigen_capped(m: &[f64], n: usize, cap: usize) -> Option<(Vec<f64>, Vec<f64>)> {
+    if n > 0 && m[..n * n].iter().any(|x| !x.is_finite()) {
+        return None;
+    }
+    householder_ql(m, n, cap).or_else(|| jacobi_eigen(m, n))
+}
+
+/// Cyclic Jacobi rotations on a symmetric `n × n` matrix (read whole) until the off-diagonal
+/// norm is 10⁻¹⁵ of the matrix's (at most 100 sweeps): (eigenvalues, V), as [`sym_eigen`];
+/// `None` if the result is not finite.
+fn jacobi_eigen(m: &[f64], n: usize) -> Option<(Vec<f64>, Vec<f64>)> {
+    let mut a = m[..n * n].to_vec();
+    let mut v = vec![0.0; n * n];
+    for i in 0..n {
+        v[i * n + i] = 1.0;
+    }
+    let scale: f64 = a.iter().map(|x| x * x).sum::<f64>().sqrt();
+    for _ in 0..100 {
+        let off: f64 = (0..n)
+            .flat_map(|i| (0..n).filter(move |&j| j != i).map(move |j| (i, j)))
+            .map(|(i, j)| a[i * n + j] * a[i * n + j])
+            .sum::<f64>()
+            .sqrt();
+        if off <= 1e-15 * scale || off == 0.0 {
+            break;
+        }
+        for p in 0..n {
+            for q in p + 1..n {
+                let apq = a[p * n + q];
+                if apq == 0.0 {
+                    continue;
+                }
+                let theta = (a[q * n + q] - a[p * n + p]) / (2.0 * apq);
+                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+                let t = if theta == 0.0 { 1.0 } else { t };
+                let c = 1.0 / (t * t + 1.0).sqrt();
+                let s = t * c;
+                for k in 0..n {
+                    let (akp, akq) = (a[k * n + p], a[k * n + q]);
+                    a[k * n + p] = c * akp - s * akq;
+                    a[k * n + q] = s * akp + c * akq;
+                }
+                for k in 0..n {
+                    let (apk, aqk) = (a[p * n + k], a[q * n + k]);
+                    a[p * n + k] = c * apk - s * aqk;
+                    a[q * n + k] = s * apk + c * aqk;
+                }
+                for k in 0..n {
+                    let (vkp, vkq) = (v[k * n + p], v[k * n + q]);
+                    v[k * n + p] = c * vkp - s * vkq;
+                    v[k * n + q] = s * vkp + c * vkq;
+                }
+            }
+        }
+    }
+    let d: Vec<f64> = (0..n).map(|i| a[i * n + i]).collect();
+    d.iter().chain(&v).all(|x| x.is_finite()).then_some((d, v))
+}
+
+/// The Householder + QL decomposition of [`sym_eigen`]; `None` when an eigenvalue takes more
+/// than `cap` iterations or the result is not finite.
+fn householder_ql(m: &[f64], n: usize, cap: usize) -> Option<(Vec<f64>, Vec<f64>)> {
     if n == 0 {
         return Some((Vec::new(), Vec::new()));
-    }
-    if m[..n * n].iter().any(|x| !x.is_finite()) {
-        return None;
     }
     let mut v = m[..n * n].to_vec();
     let mut d = vec![0.0; n];
@@ -830,7 +896,7 @@ pub(crate) fn sym_eigen(m: &[f64], n: usize) -> Option<(Vec<f64>, Vec<f64>)> {
             let mut iter = 0;
             loop {
                 iter += 1;
-                if iter > 30 {
+                if iter > cap {
                     return None;
                 }
                 let g = d[l];
@@ -1074,53 +1140,9 @@ pub(crate) mod small_kernel_tests {
 mod floor_tests {
     use super::*;
 
-    /// Cyclic Jacobi rotations: the reference [`sym_eigen`] is checked against.
+    /// The reference [`sym_eigen`] is checked against.
     fn jacobi(m: &[f64], n: usize) -> (Vec<f64>, Vec<f64>) {
-        let mut a = m.to_vec();
-        let mut v = vec![0.0; n * n];
-        for i in 0..n {
-            v[i * n + i] = 1.0;
-        }
-        let scale: f64 = a.iter().map(|x| x * x).sum::<f64>().sqrt();
-        for _ in 0..100 {
-            let off: f64 = (0..n)
-                .flat_map(|i| (0..n).filter(move |&j| j != i).map(move |j| (i, j)))
-                .map(|(i, j)| a[i * n + j] * a[i * n + j])
-                .sum::<f64>()
-                .sqrt();
-            if off <= 1e-15 * scale || off == 0.0 {
-                break;
-            }
-            for p in 0..n {
-                for q in p + 1..n {
-                    let apq = a[p * n + q];
-                    if apq == 0.0 {
-                        continue;
-                    }
-                    let theta = (a[q * n + q] - a[p * n + p]) / (2.0 * apq);
-                    let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
-                    let t = if theta == 0.0 { 1.0 } else { t };
-                    let c = 1.0 / (t * t + 1.0).sqrt();
-                    let s = t * c;
-                    for k in 0..n {
-                        let (akp, akq) = (a[k * n + p], a[k * n + q]);
-                        a[k * n + p] = c * akp - s * akq;
-                        a[k * n + q] = s * akp + c * akq;
-                    }
-                    for k in 0..n {
-                        let (apk, aqk) = (a[p * n + k], a[q * n + k]);
-                        a[p * n + k] = c * apk - s * aqk;
-                        a[q * n + k] = s * apk + c * aqk;
-                    }
-                    for k in 0..n {
-                        let (vkp, vkq) = (v[k * n + p], v[k * n + q]);
-                        v[k * n + p] = c * vkp - s * vkq;
-                        v[k * n + q] = s * vkp + c * vkq;
-                    }
-                }
-            }
-        }
-        ((0..n).map(|i| a[i * n + i]).collect(), v)
+        jacobi_eigen(m, n).expect("finite")
     }
 
     /// X·diag(w)·Xᵀ for an n × n X of the kernels' test values: symmetric, positive
@@ -1177,6 +1199,26 @@ mod floor_tests {
             }
         }
         assert!(sym_eigen(&[1.0, f64::NAN, f64::NAN, 1.0], 2).is_none());
+    }
+
+    #[test]
+    fn when_ql_gives_up_the_jacobi_fallback_decomposes() {
+        for n in 2..=11 {
+            let m = gram(n, n as u64 + 3, |k| 1.0 + k as f64);
+            let norm = m.iter().map(|a| a * a).sum::<f64>().sqrt();
+            assert!(
+                householder_ql(&m, n, 0).is_none(),
+                "n {n}: QL needs iterations"
+            );
+            let (lam, v) = sym_eigen_capped(&m, n, 0).expect("the fallback");
+            for i in 0..n {
+                for j in 0..n {
+                    let back: f64 = (0..n).map(|k| v[i * n + k] * lam[k] * v[j * n + k]).sum();
+                    assert!((back - m[i * n + j]).abs() < 1e-12 * norm, "n {n}");
+                }
+            }
+        }
+        assert!(sym_eigen_capped(&[1.0, f64::NAN, f64::NAN, 1.0], 2, 0).is_none());
     }
 
     #[test]
