@@ -80,10 +80,13 @@ impl Igmn {
             .collect();
         // Pair costs, upper triangle; recomputed for the merged component only.
         let n = gs.len();
-        let mut cost = vec![f64::INFINITY; n * n];
+        // The cost of each pair i < j, the strict upper triangle stored row by row (n(n − 1)/2
+        // values: half a square table).
+        let at = |i: usize, j: usize| i * n - i * (i + 1) / 2 + (j - i - 1);
+        let mut cost = Vec::with_capacity(n * n.saturating_sub(1) / 2);
         for i in 0..n {
             for j in i + 1..n {
-                cost[i * n + j] = gs[i].merge_cost(&gs[j])?;
+                cost.push(gs[i].merge_cost(&gs[j])?);
             }
         }
         let mut alive = vec![true; n];
@@ -95,7 +98,7 @@ impl Igmn {
         let row_best = |i: usize, alive: &[bool], cost: &[f64]| -> Option<(usize, f64)> {
             let mut best: Option<(usize, f64)> = None;
             for j in (i + 1..n).filter(|&j| alive[j]) {
-                let c = cost[i * n + j];
+                let c = cost[at(i, j)];
                 if best.is_none_or(|(_, b)| c < b) {
                     best = Some((j, c));
                 }
@@ -142,7 +145,7 @@ impl Igmn {
             left -= 1;
             for o in (0..n).filter(|&o| alive[o] && o != keep) {
                 let (a, b) = (o.min(keep), o.max(keep));
-                cost[a * n + b] = gs[a].merge_cost(&gs[b])?;
+                cost[at(a, b)] = gs[a].merge_cost(&gs[b])?;
             }
             best[gone] = None;
             for o in (0..n).filter(|&o| alive[o]) {
@@ -152,7 +155,7 @@ impl Igmn {
                 } else if o < keep {
                     // Only the pair with `keep` changed in this row: it wins if cheaper, or
                     // as cheap and earlier.
-                    let c = cost[o * n + keep];
+                    let c = cost[at(o, keep)];
                     if c.is_nan() || best[o].is_some_and(|(_, b)| b.is_nan()) {
                         // The scan's rule with a NaN (the first pair of a row stays) is not
                         // this comparison's: rescan.
