@@ -100,39 +100,16 @@ pub fn tune(
     }
     let mut table = Table::open(data)?;
     let ignored = crate::run::ignored_columns(ignore, table.header(), table.name())?;
-    let class_cols = crate::run::ignored_columns(classes, table.header(), table.name())?;
-    if let Some(&c) = class_cols.iter().find(|c| ignored.contains(c)) {
-        return Err(CliError::Usage(format!(
-            "column `{}` is both a --classes column and --ignore'd",
-            table.header()[c]
-        )));
-    }
+    let class_cols = crate::run::class_columns(classes, &ignored, &table)?;
     let numeric: Vec<usize> = (0..table.header().len())
         .filter(|c| !ignored.contains(c) && !class_cols.contains(c))
         .collect();
-    // Each class column as `igmn learn --classes` learns it: one region of 0/1 indicators,
-    // one per class found in a first pass over the file.
-    let mut class_regions: Vec<(String, Vec<usize>, Vec<String>)> = Vec::new();
-    if !class_cols.is_empty() {
-        if table.is_stdin() {
-            return Err(CliError::Usage(
-                "--classes finds the classes in a first pass over a file; standard input can \
-                 be read only once"
-                    .into(),
-            ));
-        }
-        let found = crate::run::classes_in(&[data.to_string()], &class_cols)?;
-        table = Table::open(data)?;
-        for (&c, found) in class_cols.iter().zip(found) {
-            let name = table.header()[c].clone();
-            let cols = table.one_hot(&name, found.clone())?;
-            let labels = found
-                .iter()
-                .map(|k| crate::table::class_column(&name, k))
-                .collect();
-            class_regions.push((name, cols, labels));
-        }
-    }
+    // Each class column as `igmn learn --classes` learns it: one region of 0/1 indicators.
+    let class_regions = if class_cols.is_empty() {
+        Vec::new()
+    } else {
+        crate::run::one_hot_classes(&mut table, &[data.to_string()], &class_cols)?
+    };
     let mut cols = numeric.clone();
     cols.extend(class_regions.iter().flat_map(|r| r.1.iter().copied()));
     let names: Vec<String> = numeric.iter().map(|&c| table.header()[c].clone()).collect();
@@ -159,11 +136,13 @@ pub fn tune(
         }
         regions.push(Region::new(name.clone(), vec![lo], vec![hi]).with_labels(vec![name.clone()]));
     }
-    for (name, cols, labels) in &class_regions {
+    for (name, cols, found) in &class_regions {
         let k = cols.len();
-        regions.push(
-            Region::new(name.clone(), vec![0.0; k], vec![1.0; k]).with_labels(labels.clone()),
-        );
+        let labels = found
+            .iter()
+            .map(|c| crate::table::class_column(name, c))
+            .collect();
+        regions.push(Region::new(name.clone(), vec![0.0; k], vec![1.0; k]).with_labels(labels));
     }
     let cut = ((rows.len() as f64) * (1.0 - holdout)).round() as usize;
     let (train, test) = rows.split_at(cut.clamp(1, rows.len() - 1));

@@ -87,13 +87,7 @@ pub fn learn(args: LearnArgs) -> Result<()> {
         load_model(&args.model)?
     } else {
         let ignored = ignored_columns(&args.ignore, table.header(), table.name())?;
-        let class_cols = ignored_columns(&args.classes, table.header(), table.name())?;
-        if let Some(&c) = class_cols.iter().find(|c| ignored.contains(c)) {
-            return Err(CliError::Usage(format!(
-                "column `{}` is both a --classes column and --ignore'd",
-                table.header()[c]
-            )));
-        }
+        let class_cols = class_columns(&args.classes, &ignored, &table)?;
         let mut specs: Vec<RegionSpec> = match &args.regions {
             Some(s) => parse_regions(s, table.header())?,
             None => default_regions(table.header())
@@ -154,20 +148,9 @@ pub fn learn(args: LearnArgs) -> Result<()> {
         let (mut lo, mut hi) = (lo, hi);
         let mut header = table.header().to_vec();
         if !class_cols.is_empty() {
-            if table.is_stdin() {
-                return Err(CliError::Usage(
-                    "--classes finds the classes in a first pass over a file; standard input \
-                     can be read only once"
-                        .into(),
-                ));
-            }
             let mut sources = vec![args.data.clone()];
             sources.extend(args.more.iter().cloned());
-            let found = classes_in(&sources, &class_cols)?;
-            table = Table::open(&args.data)?;
-            for (&c, classes) in class_cols.iter().zip(found) {
-                let name = header[c].clone();
-                let cols = table.one_hot(&name, classes.clone())?;
+            for (name, cols, classes) in one_hot_classes(&mut table, &sources, &class_cols)? {
                 for (&v, class) in cols.iter().zip(&classes) {
                     if header.len() <= v {
                         header.resize(v + 1, String::new());
@@ -425,9 +408,56 @@ fn learn_in_parallel(
     Ok(rows)
 }
 
+/// The indices of the `--classes` columns of `table`; a column also `--ignore`d is refused.
+pub(crate) fn class_columns(
+    classes: &[String],
+    ignored: &[usize],
+    table: &Table,
+) -> Result<Vec<usize>> {
+    let cols = ignored_columns(classes, table.header(), table.name())?;
+    if let Some(&c) = cols.iter().find(|c| ignored.contains(c)) {
+        return Err(CliError::Usage(format!(
+            "column `{}` is both a --classes column and --ignore'd",
+            table.header()[c]
+        )));
+    }
+    Ok(cols)
+}
+
+/// A class column as `--classes` learns it: (name, its indicator columns, its classes).
+pub(crate) type ClassColumn = (String, Vec<usize>, Vec<String>);
+
+/// Each class column as `--classes` learns it: its classes found in a first pass over
+/// `sources` (refused for standard input), then its 0/1 indicator columns in `table`, which is
+/// reopened at `sources[0]`.
+pub(crate) fn one_hot_classes(
+    table: &mut Table,
+    sources: &[String],
+    class_cols: &[usize],
+) -> Result<Vec<ClassColumn>> {
+    if table.is_stdin() {
+        return Err(CliError::Usage(
+            "--classes finds the classes in a first pass over a file; standard input can be \
+             read only once"
+                .into(),
+        ));
+    }
+    let found = classes_in(sources, class_cols)?;
+    *table = Table::open(&sources[0])?;
+    class_cols
+        .iter()
+        .zip(found)
+        .map(|(&c, classes)| {
+            let name = table.header()[c].clone();
+            let cols = table.one_hot(&name, classes.clone())?;
+            Ok((name, cols, classes))
+        })
+        .collect()
+}
+
 /// The classes of each of `cols` (text columns) in a first pass over the files, sorted; a
 /// column with a single class is an error (there is nothing to tell apart).
-pub(crate) fn classes_in(paths: &[String], cols: &[usize]) -> Result<Vec<Vec<String>>> {
+fn classes_in(paths: &[String], cols: &[usize]) -> Result<Vec<Vec<String>>> {
     let path = paths[0].as_str();
     let mut sets = vec![std::collections::BTreeSet::new(); cols.len()];
     let mut t = Table::open(path)?;

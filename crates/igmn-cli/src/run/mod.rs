@@ -28,7 +28,7 @@ pub use compact::compact;
 pub use concepts::concepts;
 pub use inspect::inspect;
 pub use learn::{LearnArgs, learn};
-pub(crate) use learn::{churns, classes_in};
+pub(crate) use learn::{churns, class_columns, one_hot_classes};
 pub use recall::recall;
 pub use refine::refine;
 pub use score::score;

@@ -78,10 +78,9 @@ impl Igmn {
                 weight: c.sp,
             })
             .collect();
-        // Pair costs, upper triangle; recomputed for the merged component only.
+        // The cost of each pair i < j, recomputed for the merged component only: the strict
+        // upper triangle stored row by row (n(n − 1)/2 values).
         let n = gs.len();
-        // The cost of each pair i < j, the strict upper triangle stored row by row (n(n − 1)/2
-        // values: half a square table).
         let at = |i: usize, j: usize| i * n - i * (i + 1) / 2 + (j - i - 1);
         let mut cost = Vec::with_capacity(n * n.saturating_sub(1) / 2);
         for i in 0..n {
