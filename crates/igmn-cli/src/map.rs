@@ -202,7 +202,7 @@ pub fn map(a: &MapArgs) -> Result<String> {
     if let Some(l) = &slam {
         let _ = writeln!(
             s,
-            "localisation: {} scans matched, {} kept the odometry increment (the gate refused the match); {} submaps, {} loop closures ({} candidates refused), {} links between near submaps, {} closures dropped as contradicted; {}; matching median {:.2} ms per scan",
+            "localisation: {} scans matched, {} kept the odometry increment (the gate refused the match); {} submaps, {} loop closures ({} candidates refused), {} links between near submaps, {} closures dropped as contradicted; {}; {} scans moved by the final refinement against all the others; matching median {:.2} ms per scan",
             l.accepted,
             l.rejected,
             l.anchors.len(),
@@ -218,6 +218,7 @@ pub fn map(a: &MapArgs) -> Result<String> {
                 ),
                 None => "no odometry links".to_string(),
             },
+            l.refined,
             l.median_scan_ms
         );
     } else {

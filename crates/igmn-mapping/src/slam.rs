@@ -11,7 +11,10 @@
 //! exp(−d²/2σ²) with d the distance to the nearest reading, on a grid — is searched
 //! exhaustively over a window around the prior and ICP starts from the best cell. Loop
 //! closures search a coarser field over the pose uncertainty, then ICP; a final pass links
-//! every pair of near submaps by ICP and drops the closures the others contradict.
+//! every pair of near submaps by ICP and drops the closures the others contradict. Last, every
+//! scan is refined once by ICP against the readings of all the other scans at their solved
+//! poses — the first scan included, which until then has only the odometry's pose (it anchors
+//! the graph and is matched against nothing).
 
 use crate::rigid::{Rigid, wrap};
 
@@ -91,6 +94,13 @@ pub struct SlamConfig {
     /// robust spread of its residuals over all submaps), and the graph is solved again — an
     /// odometry as good as the matching pulls the trajectory towards it, a poor one hardly.
     pub odometry_links: bool,
+    /// Scan refinement: once the graph is solved, every scan is fitted by ICP to the readings
+    /// of all the other scans at their solved poses (a weak prior at its own pose), and moves
+    /// there when the fit is at least as good and the move within `refine_gate` (m, rad);
+    /// `refine_passes` times, all scans at once. 0 passes: off.
+    pub refine_passes: usize,
+    /// See `refine_passes`.
+    pub refine_gate: (f64, f64),
 }
 
 impl Default for SlamConfig {
@@ -125,6 +135,8 @@ impl Default for SlamConfig {
             dense_passes: 2,
             link_max_chi2: 30.0,
             odometry_links: true,
+            refine_passes: 1,
+            refine_gate: (0.3, 0.05),
         }
     }
 }
@@ -250,6 +262,9 @@ pub struct Cloud {
     normals: Vec<Option<(f64, f64)>>,
     cell: f64,
     grid: crate::cellhash::CellMap<(i64, i64), Vec<u32>>,
+    /// The scan each point came from ([`Cloud::of_scans`]; empty for other clouds), so that a
+    /// scan can be matched against the others without its own readings.
+    owners: Vec<u32>,
 }
 
 impl Cloud {
@@ -265,6 +280,7 @@ impl Cloud {
             normals,
             cell,
             grid,
+            owners: Vec::new(),
         }
     }
 
@@ -273,15 +289,18 @@ impl Cloud {
         scans: impl IntoIterator<Item = (&'a ScanPoints, Rigid)>,
         cell: f64,
     ) -> Cloud {
-        let (mut pts, mut normals) = (Vec::new(), Vec::new());
-        for (s, pose) in scans {
+        let (mut pts, mut normals, mut owners) = (Vec::new(), Vec::new(), Vec::new());
+        for (k, (s, pose)) in scans.into_iter().enumerate() {
             let r = pose.rotation();
             for (p, n) in s.points.iter().zip(&s.normals) {
                 pts.push(pose.apply(*p));
                 normals.push(n.map(|n| (r[0] * n.0 + r[1] * n.1, r[2] * n.0 + r[3] * n.1)));
+                owners.push(k as u32);
             }
         }
-        Cloud::oriented(pts, normals, cell)
+        let mut c = Cloud::oriented(pts, normals, cell);
+        c.owners = owners;
+        c
     }
 
     /// The cloud of `points` (world frame); normals from the neighbours within `radius`.
@@ -306,11 +325,24 @@ impl Cloud {
     /// reference point, the tolerance growing by `per_m` per metre of range (the beams and the
     /// reference thin out with range).
     pub fn inliers(&self, pose: &Rigid, points: &[(f64, f64)], inlier: f64, per_m: f64) -> f64 {
+        self.inliers_without(pose, points, inlier, per_m, None)
+    }
+
+    /// [`Cloud::inliers`] without the readings of scan `skip` (its place in
+    /// [`Cloud::of_scans`]).
+    fn inliers_without(
+        &self,
+        pose: &Rigid,
+        points: &[(f64, f64)],
+        inlier: f64,
+        per_m: f64,
+        skip: Option<u32>,
+    ) -> f64 {
         let hits = points
             .iter()
             .filter(|&&p| {
                 let tol = inlier + per_m * p.0.hypot(p.1);
-                self.nearest(pose.apply(p), tol).is_some()
+                self.nearest_without(pose.apply(p), tol, skip).is_some()
             })
             .count();
         hits as f64 / points.len().max(1) as f64
@@ -338,7 +370,7 @@ impl Cloud {
         out
     }
 
-    fn nearest(&self, p: (f64, f64), r: f64) -> Option<(usize, f64)> {
+    fn nearest_without(&self, p: (f64, f64), r: f64, skip: Option<u32>) -> Option<(usize, f64)> {
         let (cx, cy) = (
             (p.0 / self.cell).floor() as i64,
             (p.1 / self.cell).floor() as i64,
@@ -349,6 +381,9 @@ impl Cloud {
             for dy in -k..=k {
                 if let Some(v) = self.grid.get(&(cx + dx, cy + dy)) {
                     for &j in v {
+                        if skip.is_some() && skip == self.owners.get(j as usize).copied() {
+                            continue;
+                        }
                         let q = self.pts[j as usize];
                         let d2 = (q.0 - p.0).powi(2) + (q.1 - p.1).powi(2);
                         if d2 <= r * r && best.is_none_or(|b| d2 < b.1) {
@@ -376,6 +411,19 @@ impl Cloud {
         inlier: f64,
         prior: Option<(&Rigid, [f64; 3])>,
     ) -> (Rigid, f64, f64) {
+        self.icp_without(points, start, max_d, inlier, prior, None)
+    }
+
+    /// [`Cloud::icp`] without the readings of scan `skip` (its place in [`Cloud::of_scans`]).
+    fn icp_without(
+        &self,
+        points: &[(f64, f64)],
+        start: Rigid,
+        max_d: f64,
+        inlier: f64,
+        prior: Option<(&Rigid, [f64; 3])>,
+        skip: Option<u32>,
+    ) -> (Rigid, f64, f64) {
         const POINT_INFO: f64 = 1.0 / (0.05 * 0.05);
         let mut t = start;
         let mut gate = max_d;
@@ -387,7 +435,7 @@ impl Cloud {
             let (sn, cs) = t.theta.sin_cos();
             for &p in points {
                 let q = t.apply(p);
-                let Some((j, _)) = self.nearest(q, gate) else {
+                let Some((j, _)) = self.nearest_without(q, gate, skip) else {
                     continue;
                 };
                 let Some(n) = self.normals[j] else { continue };
@@ -437,7 +485,11 @@ impl Cloud {
                 break;
             }
         }
-        (t, self.inliers(&t, points, inlier, 0.0), pinned)
+        (
+            t,
+            self.inliers_without(&t, points, inlier, 0.0, skip),
+            pinned,
+        )
     }
 }
 
@@ -749,6 +801,8 @@ pub struct Localised {
     /// The odometry's σ per submap (m, rad) its links were weighted by, estimated from its
     /// residuals against the solved graph (`None`: no odometry links).
     pub odometry_sigma: Option<(f64, f64)>,
+    /// Scans the last refinement pass moved (`SlamConfig::refine_passes`).
+    pub refined: usize,
     /// The submap of every scan and each submap's anchor pose.
     pub submap_of: Vec<usize>,
     /// See `submap_of`.
@@ -974,6 +1028,10 @@ pub fn localise(scans: &[ScanPoints], cfg: &SlamConfig) -> Localised {
     for (j, p) in poses.iter_mut().enumerate() {
         *p = anchors[submap_of[j]].compose(&rel[j]);
     }
+    let mut refined = 0;
+    for _ in 0..cfg.refine_passes {
+        refined = refine_scans(scans, &mut poses, cfg);
+    }
     times.sort_by(|a, b| a.total_cmp(b));
     Localised {
         poses,
@@ -984,11 +1042,47 @@ pub fn localise(scans: &[ScanPoints], cfg: &SlamConfig) -> Localised {
         dense_links,
         closures_dropped: dropped,
         odometry_sigma,
+        refined,
         submap_of,
         anchors,
         links,
         median_scan_ms: times.get(times.len() / 2).copied().unwrap_or(0.0),
     }
+}
+
+/// One refinement pass (`SlamConfig::refine_passes`): every scan fitted by ICP (gate 0.2 m) to
+/// the readings of all the others at their current poses, with the odometry's constant σ
+/// (`SlamConfig::odo_sigma`) as a prior at its own pose, and all moved at once (each fit reads
+/// the poses before the pass, so the result does not depend on the order or the threads);
+/// returns how many moved.
+fn refine_scans(scans: &[ScanPoints], poses: &mut [Rigid], cfg: &SlamConfig) -> usize {
+    use rayon::prelude::*;
+    let cloud = Cloud::of_scans(scans.iter().zip(poses.iter().copied()), 0.25);
+    let (st, sr) = (cfg.odo_sigma.0.0, cfg.odo_sigma.1.0);
+    let info = [1.0 / (st * st), 1.0 / (st * st), 1.0 / (sr * sr)];
+    let moved: Vec<Option<Rigid>> = scans
+        .par_iter()
+        .zip(poses.par_iter())
+        .enumerate()
+        .map(|(i, (s, &at))| {
+            let mine = evenly(&s.points, cfg.match_points);
+            let skip = Some(i as u32);
+            let before = cloud.inliers_without(&at, &mine, 0.1, 0.0, skip);
+            let (m, fit, _) = cloud.icp_without(&mine, at, 0.2, 0.1, Some((&at, info)), skip);
+            let d = (m.tx - at.tx).hypot(m.ty - at.ty);
+            let da = wrap(m.theta - at.theta).abs();
+            (fit >= before && fit > 0.0 && d <= cfg.refine_gate.0 && da <= cfg.refine_gate.1)
+                .then_some(m)
+        })
+        .collect();
+    let mut n = 0;
+    for (p, m) in poses.iter_mut().zip(moved) {
+        if let Some(m) = m {
+            *p = m;
+            n += 1;
+        }
+    }
+    n
 }
 
 /// The readings of the scans `members` of one submap in its anchor frame (`match_points / 2`
@@ -1229,6 +1323,62 @@ mod tests {
         let before = (start[3].tx - truth[3].tx).hypot(start[3].ty - truth[3].ty);
         let after = (out[3].tx - truth[3].tx).hypot(out[3].ty - truth[3].ty);
         assert!(after < 0.5 * before, "{before} → {after}");
+    }
+
+    /// Readings of a 10 × 6 m room (walls at x = 0, 10 and y = 0, 6) seen from `pose`, every
+    /// 2°, in the robot frame.
+    fn room_scan(pose: Rigid) -> Vec<(f64, f64)> {
+        (0..180)
+            .filter_map(|k| {
+                let b = (k as f64 * 2.0).to_radians();
+                let (dx, dy) = ((pose.theta + b).cos(), (pose.theta + b).sin());
+                let t = [
+                    (dx < 0.0).then(|| -pose.tx / dx),
+                    (dx > 0.0).then(|| (10.0 - pose.tx) / dx),
+                    (dy < 0.0).then(|| -pose.ty / dy),
+                    (dy > 0.0).then(|| (6.0 - pose.ty) / dy),
+                ]
+                .into_iter()
+                .flatten()
+                .fold(f64::INFINITY, f64::min);
+                (t < 8.0).then(|| (t * b.cos(), t * b.sin()))
+            })
+            .collect()
+    }
+
+    #[test]
+    fn refinement_puts_a_misplaced_scan_back_on_the_others_walls() {
+        let truth: Vec<Rigid> = (0..6)
+            .map(|k| Rigid::of_pose(2.0 + 1.2 * k as f64, 2.5 + 0.2 * k as f64, 0.1 * k as f64))
+            .collect();
+        let scans: Vec<ScanPoints> = truth
+            .iter()
+            .map(|&p| ScanPoints::new(p, room_scan(p)))
+            .collect();
+        let mut poses = truth.clone();
+        let off = Rigid::of_pose(0.08, -0.05, 0.02);
+        poses[2] = truth[2].compose(&off);
+        let cfg = SlamConfig::default();
+        let moved = refine_scans(&scans, &mut poses, &cfg);
+        // Scan 2 is matched against the others' readings, not its own (which would hold it
+        // where it is); the others, already on their walls, stay within 5 mm (scan 2's readings
+        // among their references pull them by a few millimetres).
+        let p = poses[2];
+        assert!(
+            (p.tx - truth[2].tx).hypot(p.ty - truth[2].ty) < 0.01
+                && wrap(p.theta - truth[2].theta).abs() < 0.003,
+            "{p:?} against {:?}",
+            truth[2]
+        );
+        for (k, (p, t)) in poses
+            .iter()
+            .zip(&truth)
+            .enumerate()
+            .filter(|(k, _)| *k != 2)
+        {
+            assert!((p.tx - t.tx).hypot(p.ty - t.ty) < 5e-3, "scan {k}: {p:?}");
+        }
+        assert!(moved >= 1);
     }
 
     #[test]

@@ -779,7 +779,10 @@ pub fn report(r: &Results, sim_fig: &str, intel_fig: &str, logs_fig: &str) -> St
          the odometry prior, a correlative search where ICP does not fit, submaps of 10 scans, \
          loop closures verified by fit, ambiguity and the walls' constraint, the pose graph by \
          Levenberg–Marquardt, then odometry links between consecutive submaps weighted by how \
-         well odometry agrees with the solved graph, solved once more; the IGMN map at ε_max 0.01 learned along the solved trajectory). \
+         well odometry agrees with the solved graph, solved once more, and every scan refined \
+         once by ICP against the readings of all the others at their solved poses — the first \
+         scan included, which anchors the graph and until then has only the odometry's pose; \
+         the IGMN map at ε_max 0.01 learned along the final trajectory). \
          ATE: mean position error after the least-squares rigid alignment of the positions \
          (Horn; `evo_ape --align`), beside it the same with the first poses aligned (the \
          figure the logs' own description quotes for odometry, which carries any error of the \
