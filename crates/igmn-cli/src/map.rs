@@ -87,6 +87,7 @@ pub fn map(a: &MapArgs) -> Result<String> {
     cfg.network.novelty = a.novelty;
     cfg.scans_per_local = a.scans_per_local;
     cfg.correct = false;
+    cfg.prune = true;
     let out = Path::new(&a.out);
     std::fs::create_dir_all(out).map_err(|e| io(out, e))?;
     let bar = (!a.quiet && std::io::stderr().is_terminal() && a.no_correct).then(|| {

@@ -104,6 +104,7 @@ fn rank_one_matvec_n<const N: usize>(
 /// The first N values of `x` as an array.
 #[inline(always)]
 fn array<const N: usize>(x: &[f64]) -> [f64; N] {
+    let x = &x[..N];
     std::array::from_fn(|i| x[i])
 }
 
@@ -158,6 +159,8 @@ fn write_and_dot<const N: usize>(
 /// `z − μ` as an array.
 #[inline(always)]
 fn diff_n<const N: usize>(z: &[f64], mean: &[f64]) -> [f64; N] {
+    // One length check each, not one per element.
+    let (z, mean) = (&z[..N], &mean[..N]);
     std::array::from_fn(|i| z[i] - mean[i])
 }
 

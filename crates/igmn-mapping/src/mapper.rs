@@ -72,6 +72,11 @@ pub struct MapperConfig {
     /// (1: in beam order; a stride coprime to the beam count visits every beam once, so a wall
     /// is not fed to the network as a ramp).
     pub stride: usize,
+    /// Learn the readings with [`Igmn::learn_pruned`]: a component whose likelihood of a
+    /// reading is below 2⁻⁵³ of the largest is left as it is (a difference of rounding from
+    /// [`Igmn::learn`], and most of a wide map's work saved). Off in [`MapperConfig::new`] (the
+    /// paper's experiments), on in `igmn map`.
+    pub prune: bool,
 }
 
 /// What the pose correction aligns to the global map.
@@ -96,6 +101,7 @@ impl MapperConfig {
             merge_distance: 1.0,
             matching: Matching::Points(0.05),
             stride: 1,
+            prune: false,
         }
     }
     /// The paper preset ([`IgmnConfig::paper`]: the one `xy` region's error, eq. 2 as printed)
@@ -261,7 +267,11 @@ impl Mapper {
                 continue;
             }
             let p = sensor.apply((r * b.cos(), r * b.sin()));
-            local.learn(&[p.0, p.1])?;
+            if self.cfg.prune {
+                local.learn_pruned(&[p.0, p.1])?;
+            } else {
+                local.learn(&[p.0, p.1])?;
+            }
             pts.push(p);
         }
         self.local = local;

@@ -94,7 +94,11 @@ fn log_row(root: &Path, name: &str) -> Result<LogRow, String> {
         &log,
         &geom,
         &SlamConfig::default(),
-        MapperConfig::new([(0.0, 1.0); 2]).eps_max(0.01),
+        // As `igmn map`: the pruned learning.
+        MapperConfig {
+            prune: true,
+            ..MapperConfig::new([(0.0, 1.0); 2]).eps_max(0.01)
+        },
     )
     .map_err(|x| x.to_string())?;
     let wall_s = t.elapsed().as_secs_f64();

@@ -60,7 +60,7 @@ impl Component {
 
     /// Fast engine, while learning: like [`Component::score_fast`], but writes a pending update
     /// into Λ in the same pass over it (one read and one write of Λ per learned vector).
-    #[inline]
+    #[inline(always)]
     pub fn score_fast_mut(
         &mut self,
         z: &[f64],

@@ -4,7 +4,7 @@
 use rayon::prelude::*;
 
 use super::novelty::is_novel;
-use super::{Igmn, Learned, posterior_into};
+use super::{Igmn, Learned, PRUNE, UNDERFLOW, posterior_into};
 use crate::component::{Component, LN_2PI, UpdateCtx, UpdateEffect};
 use crate::config::{AfterCreate, Engine, Novelty, PosteriorForm, Removal};
 use crate::error::{IgmnError, Result, check_vector};
@@ -58,6 +58,22 @@ impl Igmn {
     /// Everything that can fail (a distance or posterior that is not a number) is computed
     /// before the first change, so on error the network is unchanged.
     pub fn learn(&mut self, z: &[f64]) -> Result<Learned> {
+        self.learn_cut(z, UNDERFLOW)
+    }
+
+    /// [`Igmn::learn`], except that a component whose likelihood of z is below 2⁻⁵³ of the
+    /// largest gets a posterior of exactly 0 — it is aged but not updated, and its exponential
+    /// is not computed. Its update would have had a weight below one unit in the last place,
+    /// so the network differs from [`Igmn::learn`]'s by rounding (not bit for bit: the means
+    /// and counts of those components keep their last bits). At small D, where a component's
+    /// score costs less than its exponential and its update, this is most of the work of a
+    /// wide map's far components; `igmn map` learns its maps this way. (The log-space
+    /// posterior only: with `raw_densities`, as [`Igmn::learn`].)
+    pub fn learn_pruned(&mut self, z: &[f64]) -> Result<Learned> {
+        self.learn_cut(z, PRUNE)
+    }
+
+    fn learn_cut(&mut self, z: &[f64], cut: f64) -> Result<Learned> {
         let d = self.dim();
         check_vector(z, d)?;
         let k = self.comps.len();
@@ -78,13 +94,14 @@ impl Igmn {
             any_finite = self.scratch.log_dens[..k].iter().any(|v| v.is_finite());
             if any_finite {
                 let sc = &mut self.scratch;
-                posterior_into(
+                let ok = posterior_into(
                     &sc.log_dens[..k],
                     self.comps.iter().map(|c| c.sp),
                     &mut sc.post[..k],
                     raw_densities,
+                    cut,
                 );
-                check_posterior(&sc.post[..k])?;
+                check_posterior(ok)?;
                 novelty = self.novelty_statistic(z, per_region)?;
             }
         }
@@ -101,13 +118,14 @@ impl Igmn {
             sc.q[k] = 0.0;
             sc.log_dens[k] = -0.5 * (d as f64 * LN_2PI + self.cfg.log_det_ini());
             let out = if update { &mut sc.post } else { &mut sc.tmp };
-            posterior_into(
+            let ok = posterior_into(
                 &sc.log_dens[..k + 1],
                 self.comps.iter().map(|c| c.sp).chain(std::iter::once(1.0)),
                 &mut out[..k + 1],
                 raw_densities,
+                cut,
             );
-            check_posterior(&out[..k + 1])?;
+            check_posterior(ok)?;
         }
         let post = if novel && !update {
             &self.scratch.tmp[..n_post]
@@ -232,17 +250,23 @@ impl Igmn {
                 .map(|((((((c, e), u), q), ld), y), lm)| score_one(c, e, u, q, ld, y, lm))
                 .reduce(|| true, |a, b| a && b)
         } else {
+            // The same zip as the parallel branch: no index arithmetic or bounds check per
+            // component (at D = 2 they were a fifth of a map's learning).
             let mut ok = true;
-            for (j, c) in self.comps.iter_mut().enumerate() {
-                ok &= score_one(
-                    c,
-                    &mut sc.e[j * d..(j + 1) * d],
-                    &mut sc.u[j * d..(j + 1) * d],
-                    &mut sc.q[j],
-                    &mut sc.log_dens[j],
-                    &mut sc.y[j * d..(j + 1) * d],
-                    &mut sc.log_marg[j * s..(j + 1) * s],
-                );
+            for (((((c, e), u), q), ld), (y, lm)) in self
+                .comps
+                .iter_mut()
+                .zip(sc.e[..k * d].chunks_exact_mut(d))
+                .zip(sc.u[..k * d].chunks_exact_mut(d))
+                .zip(sc.q[..k].iter_mut())
+                .zip(sc.log_dens[..k].iter_mut())
+                .zip(
+                    sc.y[..k * d]
+                        .chunks_exact_mut(d)
+                        .zip(sc.log_marg[..k * s].chunks_exact_mut(s)),
+                )
+            {
+                ok &= score_one(c, e, u, q, ld, y, lm);
             }
             ok
         };
@@ -308,6 +332,13 @@ impl Igmn {
         let par = self.parallel(k);
         let sc = &mut self.scratch;
         let one = |c: &mut Component, e: &[f64], u: &[f64], q: f64, w: f64| -> Tally {
+            if w == 0.0 {
+                // What `update` does at ω = 0 (aged, sp + 0), without the call: most of a
+                // wide map's components, per reading.
+                c.age += 1;
+                c.sp += w;
+                return Tally::default();
+            }
             Tally::from(c.update(e, u, q, w, &ctx))
         };
         let tally = if par {
@@ -321,15 +352,15 @@ impl Igmn {
                 .reduce(Tally::default, Tally::merge)
         } else {
             let mut t = Tally::default();
-            for (j, c) in self.comps.iter_mut().enumerate() {
-                let r = one(
-                    c,
-                    &sc.e[j * d..(j + 1) * d],
-                    &sc.u[j * d..(j + 1) * d],
-                    sc.q[j],
-                    sc.post[j],
-                );
-                t = t.merge(r);
+            for ((((c, e), u), &q), &w) in self
+                .comps
+                .iter_mut()
+                .zip(sc.e[..k * d].chunks_exact(d))
+                .zip(sc.u[..k * d].chunks_exact(d))
+                .zip(&sc.q[..k])
+                .zip(&sc.post[..k])
+            {
+                t = t.merge(one(c, e, u, q, w));
             }
             t
         };
@@ -395,10 +426,10 @@ impl Tally {
     }
 }
 
-/// A posterior that can weight an update: finite, non-negative, summing to one.
-fn check_posterior(p: &[f64]) -> Result<()> {
-    let sum: f64 = p.iter().sum();
-    if p.iter().all(|v| v.is_finite() && *v >= 0.0) && (sum - 1.0).abs() < 1e-6 {
+/// A posterior that can weight an update (finite, non-negative, summing to one: what
+/// [`posterior_into`] returns), or the error.
+fn check_posterior(is_distribution: bool) -> Result<()> {
+    if is_distribution {
         Ok(())
     } else {
         Err(IgmnError::Numerical(
@@ -414,4 +445,70 @@ pub(crate) fn argmax(p: &[f64]) -> (usize, f64) {
         .fold((0, f64::NEG_INFINITY), |best, (j, &v)| {
             if v > best.1 { (j, v) } else { best }
         })
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::{Igmn, IgmnConfig, Novelty, Region, Removal};
+
+    /// Readings along two walls 4 m apart, 40 m long (a wide 2-D map, as in `igmn map`).
+    fn walls(i: usize) -> [f64; 2] {
+        let t = (i as f64 * 0.618_034).fract();
+        [40.0 * t, if i.is_multiple_of(2) { 0.0 } else { 4.0 }]
+    }
+
+    fn network() -> Igmn {
+        Igmn::new(
+            IgmnConfig::classic(vec![Region::uniform("xy", 2, -1.0, 41.0)])
+                .delta(0.01)
+                .novelty(Novelty::ErrorDriven { eps_max: 0.01 })
+                .removal(Removal::Off),
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn pruned_learning_leaves_unlikely_components_alone_and_differs_by_rounding() {
+        let (mut exact, mut pruned) = (network(), network());
+        for i in 0..600 {
+            exact.learn(&walls(i)).unwrap();
+            pruned.learn_pruned(&walls(i)).unwrap();
+        }
+        // The same components, the same parameters up to rounding.
+        assert_eq!(exact.len(), pruned.len());
+        assert!(exact.len() > 20, "{} components", exact.len());
+        for (a, b) in exact.components().zip(pruned.components()) {
+            assert_eq!(a.age(), b.age());
+            for (x, y) in a.mean().iter().zip(b.mean()) {
+                assert!((x - y).abs() <= 1e-12 * x.abs().max(1.0), "{x} vs {y}");
+            }
+            assert!((a.sp() - b.sp()).abs() <= 1e-12 * a.sp());
+        }
+        // A reading on the lower wall. The upper wall's components, 4 m away (about ten of
+        // their σ), have likelihoods below 2⁻⁵³ of the largest but far above exp's underflow:
+        // `learn` weighs them by a tiny posterior, `learn_pruned` by exactly 0 — aged, every
+        // bit of the mean and count kept.
+        let z = [20.0, 0.0];
+        let before: Vec<(Vec<f64>, f64, u64)> = pruned
+            .components()
+            .map(|c| (c.mean().to_vec(), c.sp(), c.age()))
+            .collect();
+        let k = pruned.len();
+        let (le, lp) = (exact.learn(&z).unwrap(), pruned.learn_pruned(&z).unwrap());
+        assert!(le.created.is_none() && lp.created.is_none());
+        let mut pruned_away = 0;
+        for (j, (c, (m, sp, age))) in pruned.components().zip(&before).enumerate() {
+            assert_eq!(c.age(), age + 1);
+            if m[1] > 2.0 && exact.scratch.post[j] > 0.0 {
+                assert_eq!(pruned.scratch.post[j], 0.0);
+                assert!(c.mean() == m.as_slice() && c.sp() == *sp, "{m:?} moved");
+                pruned_away += 1;
+            }
+        }
+        assert_eq!(pruned.len(), k);
+        assert!(
+            pruned_away > 5,
+            "{pruned_away} upper-wall components pruned"
+        );
+    }
 }

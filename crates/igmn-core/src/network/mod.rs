@@ -263,20 +263,28 @@ pub(crate) fn log_sum_exp(v: &[f64]) -> f64 {
 /// the posterior is uniform.
 pub(crate) fn posterior_from_log(log_joint: &[f64], out: &mut [f64]) {
     // Weights of 1 leave every product exact, so this is the log-sum-exp normalisation itself.
-    posterior_into(log_joint, std::iter::repeat(1.0), out, false);
+    posterior_into(log_joint, std::iter::repeat(1.0), out, false, UNDERFLOW);
 }
 
 /// An exponent below which `exp` is exactly +0.
-const UNDERFLOW: f64 = -746.0;
+pub(crate) const UNDERFLOW: f64 = -746.0;
+
+/// ln 2⁻⁵³: below it a likelihood ratio is less than one unit in the last place of 1
+/// ([`Igmn::learn_pruned`]).
+pub(crate) const PRUNE: f64 = -36.7368005696771;
 
 /// Posterior from log densities and priors ∝ sp: p_j ∝ sp_j · exp(log p(z|j) − max), which
-/// needs one exponential per component and no logarithm.
+/// needs one exponential per component and no logarithm. Returns whether it is a probability
+/// distribution (finite, non-negative, summing to one): in log space, whether the sum of the
+/// unnormalised terms is finite and positive with no negative prior — a NaN or infinite
+/// density makes it NaN — checked in the same pass.
 pub(crate) fn posterior_into(
     log_dens: &[f64],
     sp: impl Iterator<Item = f64> + Clone,
     out: &mut [f64],
     raw_densities: bool,
-) {
+    cut: f64,
+) -> bool {
     if raw_densities {
         // As the public implementations: density in linear space (NaN → 0), plus the smallest
         // normal double so that the sum is never zero.
@@ -302,26 +310,35 @@ pub(crate) fn posterior_into(
         for p in out.iter_mut() {
             *p /= s;
         }
-        return;
+        return is_distribution(out);
     }
     let m = log_dens.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     if m == f64::NEG_INFINITY {
         let u = 1.0 / out.len() as f64;
         out.iter_mut().for_each(|p| *p = u);
-        return;
+        return is_distribution(out);
     }
     let mut s = 0.0;
+    let mut negative = false;
     for ((p, l), w) in out.iter_mut().zip(log_dens).zip(sp) {
         let x = l - m;
-        // Below −746, exp rounds to +0 (the smallest subnormal is e^−744.4): the same bits
-        // without the call, whose underflow path is slow (most components of a map are that
-        // far from a reading).
-        *p = if x < UNDERFLOW { 0.0 } else { w * x.exp() };
+        // Below −746 (`UNDERFLOW`), exp rounds to +0 (the smallest subnormal is e^−744.4): the
+        // same bits without the call, whose underflow path is slow (most components of a map
+        // are that far from a reading). A higher `cut` (`PRUNE`) zeroes more.
+        *p = if x < cut { 0.0 } else { w * x.exp() };
+        negative |= w < 0.0 || w.is_nan();
         s += *p;
     }
     for p in out.iter_mut() {
         *p /= s;
     }
+    s.is_finite() && s > 0.0 && !negative
+}
+
+/// Whether `p` is finite, non-negative and sums to one (within 10⁻⁶).
+pub(crate) fn is_distribution(p: &[f64]) -> bool {
+    let sum: f64 = p.iter().sum();
+    p.iter().all(|v| v.is_finite() && *v >= 0.0) && (sum - 1.0).abs() < 1e-6
 }
 
 #[cfg(test)]
