@@ -112,7 +112,7 @@ pub fn map(a: &MapArgs) -> Result<String> {
         .map_err(|e| CliError::Usage(format!("{}: {e}", a.log)))?;
         let traj = run.mapper.trajectory().to_vec();
         let ms = run.mapper.steps().iter().map(|s| s.seconds * 1e3).collect();
-        let steps = (ms, "alignment + merge");
+        let steps = (ms, "merge");
         (run.mapper, run.mapped, traj.clone(), traj, None, steps)
     } else {
         let run = slam_log(&log, &geom, &SlamConfig::default(), cfg)

@@ -138,7 +138,7 @@ pub struct MapStep {
     pub scan: usize,
     /// Local components.
     pub local: usize,
-    /// Of them, matched to global ones.
+    /// Of them, matched to global ones (0 when the correction is off: no alignment is run).
     pub matched: usize,
     /// The correction applied (identity if refused or off).
     pub correction: Rigid,
@@ -317,14 +317,16 @@ impl Mapper {
         let mut correction = Rigid::IDENTITY;
         let mut matched = 0;
         let mut accepted = false;
-        if !global.is_empty() {
+        // Without correction the alignment would only count matches: skipped (the step's
+        // `matched` is then 0).
+        if self.cfg.correct && !global.is_empty() {
             let g = Self::blobs(&global);
             let a = match self.cfg.matching {
                 Matching::Components => align(&Self::blobs(&local), &g, &self.cfg.align),
                 Matching::Points(noise) => align_points(&self.points, &g, noise, &self.cfg.align),
             };
             matched = a.matches.iter().flatten().count();
-            if self.cfg.correct && a.accepted {
+            if a.accepted {
                 correction = a.correction;
                 accepted = true;
                 let r = correction.rotation();
