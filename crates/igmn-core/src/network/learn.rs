@@ -63,9 +63,10 @@ impl Igmn {
 
     /// [`Igmn::learn`], except that a component whose likelihood of z is below 2⁻⁵³ of the
     /// largest gets a posterior of exactly 0 — it is aged but not updated, and its exponential
-    /// is not computed. Its update would have had a weight below one unit in the last place,
-    /// so the network differs from [`Igmn::learn`]'s by rounding (not bit for bit: the means
-    /// and counts of those components keep their last bits). At small D, where a component's
+    /// is not computed. Its learning rate ω = p/sp would have been below 2⁻⁵³ (p/sp =
+    /// e^(log-ratio)/Σ sp·e^(log-ratio) and the densest component's sp is at least 1), so the
+    /// network differs from [`Igmn::learn`]'s by rounding (not bit for bit: the means and
+    /// counts of those components keep their last bits). At small D, where a component's
     /// score costs less than its exponential and its update, this is most of the work of a
     /// wide map's far components; `igmn map` learns its maps this way. (The log-space
     /// posterior only: with `raw_densities`, as [`Igmn::learn`].)
