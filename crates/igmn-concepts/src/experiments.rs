@@ -517,7 +517,7 @@ pub struct Factor {
 /// The factors the report measures, each alone and then together.
 pub fn factors() -> Vec<Factor> {
     let base = Factor {
-        name: "literal reading (the paper.s settings)",
+        name: "literal reading (the paper's settings)",
         every: 1,
         missed_echoes: true,
         sonar_max: 5.0,

@@ -410,8 +410,8 @@ pub fn report(r: &Results, figure: &str) -> String {
     s.push_str(&agreement(r));
     s.push_str(&format!(
         "![concepts]({figure})\n\nThe IGMN panels colour each step by the automatic label of its \
-         concept — {} labels in world (a), {} in world (b), the counts comparable to the paper's 4 \
-         and 7 symbols — the others by class; the arrow is the start and direction, as in the \
+         concept — {} labels in world (a), {} in world (b), against the paper's 4 and 7 symbols \
+         — the others by class; the arrow is the start and direction, as in the \
          paper's Figures 3 and 4.\n",
         distinct(a),
         distinct(b)

@@ -243,6 +243,7 @@ pub fn results_json(s: &Settings, runs: &[Run]) -> serde_json::Value {
             "created": r.created,
             "removed": r.removed,
             "recall_rmse": r.rmse,
+            "us_per_sample": r.us_per_sample,
         })).collect::<Vec<_>>(),
     })
 }

@@ -8,8 +8,8 @@ use igmn_mapping::experiments::{
 };
 use igmn_mapping::slam::{ScanPoints, SlamConfig, localise};
 use igmn_mapping::{
-    CarmenLog, Grid, MapperConfig, Rigid, SlamRun, ate, ate_fitted, log_geometry, log_scans,
-    max_range_of, rpe, rpe_relations, slam_log,
+    CarmenLog, Errors, Grid, MapperConfig, Rigid, SlamRun, ate, ate_fitted, log_geometry,
+    log_scans, max_range_of, rpe, rpe_relations, slam_log,
 };
 use igmn_sim::World;
 use plotters::prelude::*;
@@ -275,10 +275,21 @@ fn ate_json(r: &Run) -> serde_json::Value {
     serde_json::json!({ "corrected": r.ate.0.mean_m, "uncorrected": r.ate.1.mean_m })
 }
 
+/// A trajectory's errors as the report's table of trajectory errors gives them.
+fn errors_json(ate: &Errors, rpe: &Errors) -> serde_json::Value {
+    serde_json::json!({
+        "ate_mean_m": ate.mean_m, "ate_max_m": ate.spread_m,
+        "ate_mean_deg": ate.mean_deg, "ate_max_deg": ate.spread_deg,
+        "rpe_mean_m": rpe.mean_m, "rpe_sd_m": rpe.spread_m,
+        "rpe_mean_deg": rpe.mean_deg, "rpe_sd_deg": rpe.spread_deg,
+    })
+}
+
 /// The rest of what the report's table gives for a run: the largest ATE, the per-scan RPE and
 /// the corrections accepted.
 fn details_json(r: &Run) -> serde_json::Value {
     serde_json::json!({
+        "errors": { "corrected": errors_json(&r.ate.0, &r.rpe.0), "uncorrected": errors_json(&r.ate.1, &r.rpe.1) },
         "ate_max_m": { "corrected": r.ate.0.spread_m, "uncorrected": r.ate.1.spread_m },
         "rpe_m": { "corrected": r.rpe.0.mean_m, "uncorrected": r.rpe.1.mean_m },
         "corrections_accepted": r.corrected.steps().iter().filter(|x| x.accepted).count(),
@@ -345,6 +356,10 @@ pub fn results_json(r: &Results) -> serde_json::Value {
             "loop_closures": l.loop_closures,
             "wall_s": l.wall_s,
             "step_ms_over_500_components": l.step_ms_500.map(|x| x.0),
+            "steps_over_500_components": l.step_ms_500.map(|x| x.1),
+            "no_return_m": l.no_return,
+            "rpe_relations_2m_m": { "corrected": l.relations.0, "odometry": l.relations.1 },
+            "components": l.run.as_ref().map(|x| x.mapper.global().len()),
         })).collect::<Vec<_>>(),
         "match_merge_ms": step_times(intel01.corrected.steps()).into_iter()
             .map(|(k, ms)| serde_json::json!({ "components": k, "ms": ms })).collect::<Vec<_>>(),
@@ -635,9 +650,11 @@ pub fn figure_logs(r: &Results, path: &Path) -> Result<(), String> {
         }
         let b = bounds(&[], &refpts);
         let title = format!(
-            "{}: IGMN map ({} components; green: our trajectory), ATE {:.2} m (odometry {:.2} m), {} loop closures",
+            "{}: {} components; ATE first pose {:.2} m (odometry {:.2}), least sq. {:.2} m (odometry {:.2}); {} loops",
             l.name,
             run.mapper.global().len(),
+            l.ate_first.0,
+            l.ate_first.1,
             l.ate.0,
             l.ate.1,
             l.loop_closures
@@ -648,7 +665,7 @@ pub fn figure_logs(r: &Results, path: &Path) -> Result<(), String> {
             .iter()
             .map(|p| align.apply((p.tx, p.ty)))
             .collect();
-        with_panel(&areas[2 * k], &title, b, 4.0, false, |chart| {
+        with_panel(&areas[2 * k], &title, b, 4.0, true, |chart| {
             // The map is in our frame: each cell is drawn at its aligned place.
             let (lo, hi) = map_bounds(run);
             let g = Grid::from_map(run.mapper.global(), (lo.0, hi.0), (lo.1, hi.1), 0.2)
@@ -675,7 +692,21 @@ pub fn figure_logs(r: &Results, path: &Path) -> Result<(), String> {
                 .map_err(|e| e.to_string())?;
             chart
                 .draw_series(LineSeries::new(traj.clone(), GREEN.stroke_width(1)))
-                .map_err(|e| e.to_string())?;
+                .map_err(|e| e.to_string())?
+                .label("our trajectory (first pose aligned)")
+                .legend(|(x, y)| PathElement::new([(x, y), (x + 18, y)], GREEN.stroke_width(2)));
+            // The scale, as legend entries (cells below p = 0.1 are left white).
+            for step in [0.1, 0.25, 0.5, 0.75, 1.0] {
+                let v = ((1.0 - step) * 255.0) as u8;
+                let col = RGBColor(v, v, v);
+                chart
+                    .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
+                    .map_err(|e| e.to_string())?
+                    .label(format!("occupancy p = {step:.2}"))
+                    .legend(move |(x, y)| {
+                        Rectangle::new([(x, y - 6), (x + 18, y + 6)], col.filled())
+                    });
+            }
             Ok(())
         })?;
         with_panel(
@@ -731,14 +762,11 @@ fn logs_verdict(r: &Results) -> String {
                 fail.push(format!("{} ({ours:.2} m)", l.name));
             }
         }
-        let list = |v: &[String]| {
-            if v.is_empty() {
-                "none".to_string()
-            } else {
-                v.join(", ")
-            }
-        };
-        format!("met by {}; not met by {}", list(&pass), list(&fail))
+        match (pass.is_empty(), fail.is_empty()) {
+            (_, true) => format!("met by every log ({})", pass.join(", ")),
+            (true, false) => format!("met by none (not by {})", fail.join(", ")),
+            (false, false) => format!("met by {}; not met by {}", pass.join(", "), fail.join(", ")),
+        }
     };
     format!(
         "The targets (ATE ≤ 0.30 m and below odometry's, consecutive RPE ≤ odometry's; on the \

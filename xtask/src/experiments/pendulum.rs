@@ -313,7 +313,19 @@ pub fn results_json(r: &Results) -> serde_json::Value {
             "igmn_ahead_intervals_apart": apart,
             "difference": diff, "difference_ci95": diff_h,
         },
-        "long_runs": named(&r.long),
+        "long_runs": named(&r.long).into_iter().zip(&r.long).map(|(mut v, (_, m))| {
+            // The report's first / last 30 episodes, with their intervals over the seeds.
+            let l = m.mean().len();
+            let (f, fh) = super::stats::mean_ci(&run_means(m, 0, 30));
+            let (t, th) = super::stats::mean_ci(&run_means(m, l.saturating_sub(30), 30));
+            if let Some(o) = v.as_object_mut() {
+                o.insert("t_up_first30".into(), f.into());
+                o.insert("t_up_first30_ci95".into(), fh.into());
+                o.insert("t_up_last30".into(), t.into());
+                o.insert("t_up_last30_ci95".into(), th.into());
+            }
+            v
+        }).collect::<Vec<_>>(),
         "variants": named(&r.variants),
     })
 }

@@ -234,9 +234,21 @@ fn summary(e: &[SoccerEpisode]) -> serde_json::Value {
 
 /// `soccer/results.json` (the keys of the soccer issue, and a few more).
 pub fn results_json(r: &Results) -> serde_json::Value {
+    let fig8 = shown_run(r).map(|(run, e)| {
+        serde_json::json!({
+            "run": run,
+            "episode": r.settings.episodes,
+            "goal": e.goal,
+            "time_to_goal_s": e.time_to_goal_s,
+            "length_s": e.length_s,
+            "final_distance_m": e.final_distance_m,
+            "why": "the fastest goal among the runs' last episodes, else the ball nearest the goal",
+        })
+    });
     serde_json::json!({
         "seeds": r.settings.seeds,
         "episodes": r.settings.episodes,
+        "figure8_episode": fig8,
         "final_distance_m": r.curve(|e| e.final_distance_m),
         "time_to_goal_s": r.curve(|e| e.time_to_goal_s),
         "goal_fraction": r.curve(|e| e.goal as u8 as f64),
@@ -797,10 +809,16 @@ pub fn report(r: &Results, fig7: &str, fig8: &str) -> String {
         r.last100(|e| e.final_distance_m),
         r.last100(|e| e.goal as u8 as f64),
     );
+    // The last-k distance only when it is not the window just quoted.
+    let d_last = if kw == k {
+        String::new()
+    } else {
+        format!(" ({d:.2} m)")
+    };
     out.push_str(&format!(
         "\n**Measured, against the paper and the chaser.** The mean ball–goal distance goes from \
          {first:.2} m over the first {kw} episodes to {late:.2} m over the last {kw}, with {:.1} % \
-         goals over the last {k} ({d:.2} m), against the paper's stated ≈ 0.6 m and the sonar chaser's {chaser_d:.2} m \
+         goals over the last {k}{d_last}, against the paper's stated ≈ 0.6 m and the sonar chaser's {chaser_d:.2} m \
          and {:.1} %: the agent is {} the chaser on distance and {} it on goals. \
          docs/rl.md (\"Robot soccer\") gives what we tried.\n\n\
          ![soccer, Figure 7]({fig7})\n\n![soccer, Figure 8]({fig8})\n",
