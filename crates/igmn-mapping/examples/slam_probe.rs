@@ -5,7 +5,9 @@
 //! `cargo run --release -p igmn-mapping --example slam_probe`; `PASSES=n` sets
 //! `SlamConfig::refine_passes` (docs/mapping.md, step 7).
 use igmn_mapping::slam::{ScanPoints, SlamConfig, localise};
-use igmn_mapping::{CarmenLog, Rigid, ate, ate_fitted, log_geometry, log_scans, max_range_of, rpe};
+use igmn_mapping::{
+    CarmenLog, ate, ate_fitted, log_geometry, log_scans, max_range_of, rpe, wobbled_odometry,
+};
 
 fn row(name: &str, cfg: &SlamConfig) -> Result<String, String> {
     let file = if name == "good" { "intel" } else { name };
@@ -16,20 +18,7 @@ fn row(name: &str, cfg: &SlamConfig) -> Result<String, String> {
     let (mut scans, idx) = log_scans(&log, &geom);
     let reference: Vec<(f64, f64, f64)> = idx.iter().map(|&i| log.scans[i].pose).collect();
     if name == "good" {
-        let r: Vec<Rigid> = reference
-            .iter()
-            .map(|p| Rigid::of_pose(p.0, p.1, p.2))
-            .collect();
-        let mut odo = vec![r[0]];
-        for (k, w) in r.windows(2).enumerate() {
-            let mut inc = w[0].inverse().compose(&w[1]);
-            let k = k as f64;
-            inc.tx += 0.01 * (1.7 * k).sin();
-            inc.ty += 0.01 * (2.3 * k + 1.0).sin();
-            inc.theta += 0.003 * (3.1 * k + 2.0).sin();
-            let p = odo[odo.len() - 1].compose(&inc);
-            odo.push(p);
-        }
+        let odo = wobbled_odometry(&reference);
         scans = scans
             .into_iter()
             .zip(&odo)

@@ -176,6 +176,30 @@ pub fn rpe_relations(
     motion_errors(est, reference, &pairs)
 }
 
+/// A good odometry made from a reference trajectory, for the "no harm" check: the reference's
+/// increments with a small deterministic wobble (±1 cm in x and y, ±0.003 rad per step, as
+/// sines of the step index), chained from the reference's first pose.
+pub fn wobbled_odometry(reference: &[(f64, f64, f64)]) -> Vec<Rigid> {
+    let r: Vec<Rigid> = reference
+        .iter()
+        .map(|p| Rigid::of_pose(p.0, p.1, p.2))
+        .collect();
+    let Some(&first) = r.first() else {
+        return Vec::new();
+    };
+    let mut odo = vec![first];
+    for (k, w) in r.windows(2).enumerate() {
+        let mut inc = w[0].inverse().compose(&w[1]);
+        let k = k as f64;
+        inc.tx += 0.01 * (1.7 * k).sin();
+        inc.ty += 0.01 * (2.3 * k + 1.0).sin();
+        inc.theta += 0.003 * (3.1 * k + 2.0).sin();
+        let p = odo[odo.len() - 1].compose(&inc);
+        odo.push(p);
+    }
+    odo
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -43,7 +43,7 @@ pub mod slam;
 
 pub use align::{AlignConfig, Alignment, Blob};
 pub use carmen::{CarmenError, CarmenLog, Entry, Odom, Scan};
-pub use eval::{Errors, ate, ate_fitted, rpe, rpe_relations};
+pub use eval::{Errors, ate, ate_fitted, rpe, rpe_relations, wobbled_odometry};
 pub use grid::{Grid, GridError, png_grey};
 pub use logrun::{
     LogMap, SlamRun, dead_reckoned_bounds, log_geometry, log_scans, map_log, max_range_of,

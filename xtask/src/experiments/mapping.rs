@@ -9,7 +9,7 @@ use igmn_mapping::experiments::{
 use igmn_mapping::slam::{ScanPoints, SlamConfig, localise};
 use igmn_mapping::{
     CarmenLog, Errors, Grid, MapperConfig, Rigid, SlamRun, ate, ate_fitted, log_geometry,
-    log_scans, max_range_of, rpe, rpe_relations, slam_log,
+    log_scans, max_range_of, rpe, rpe_relations, slam_log, wobbled_odometry,
 };
 use igmn_sim::World;
 use plotters::prelude::*;
@@ -148,20 +148,7 @@ fn good_odometry_row(root: &Path) -> Result<LogRow, String> {
     let (log, no_return, geom) = open_log(root, "intel")?;
     let (scans, idx) = log_scans(&log, &geom);
     let reference: Vec<(f64, f64, f64)> = idx.iter().map(|&i| log.scans[i].pose).collect();
-    let r: Vec<Rigid> = reference
-        .iter()
-        .map(|p| Rigid::of_pose(p.0, p.1, p.2))
-        .collect();
-    let mut odo = vec![r[0]];
-    for (k, w) in r.windows(2).enumerate() {
-        let mut inc = w[0].inverse().compose(&w[1]);
-        let k = k as f64;
-        inc.tx += 0.01 * (1.7 * k).sin();
-        inc.ty += 0.01 * (2.3 * k + 1.0).sin();
-        inc.theta += 0.003 * (3.1 * k + 2.0).sin();
-        let p = odo.last().expect("one pose").compose(&inc);
-        odo.push(p);
-    }
+    let odo = wobbled_odometry(&reference);
     let scans: Vec<ScanPoints> = scans
         .into_iter()
         .zip(&odo)
