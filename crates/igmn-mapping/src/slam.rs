@@ -784,7 +784,7 @@ fn line_normal(nb: &[(f64, f64)]) -> Option<(f64, f64)> {
 /// What the localisation gave.
 #[derive(Debug, Clone)]
 pub struct Localised {
-    /// The pose of every scan.
+    /// The pose of every scan (after the refinement, `SlamConfig::refine_passes`).
     pub poses: Vec<Rigid>,
     /// Scans whose match was accepted / fell back to the odometry prior.
     pub accepted: usize,
@@ -803,7 +803,9 @@ pub struct Localised {
     pub odometry_sigma: Option<(f64, f64)>,
     /// Scans the last refinement pass moved (`SlamConfig::refine_passes`).
     pub refined: usize,
-    /// The submap of every scan and each submap's anchor pose.
+    /// The submap of every scan and each submap's anchor pose as the pose graph solved it
+    /// (before the refinement: a refined scan's pose need not be its anchor composed with its
+    /// place in the submap).
     pub submap_of: Vec<usize>,
     /// See `submap_of`.
     pub anchors: Vec<Rigid>,
