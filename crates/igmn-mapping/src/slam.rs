@@ -381,7 +381,7 @@ impl Cloud {
             for dy in -k..=k {
                 if let Some(v) = self.grid.get(&(cx + dx, cy + dy)) {
                     for &j in v {
-                        if skip.is_some() && skip == self.owners.get(j as usize).copied() {
+                        if skip.is_some_and(|o| self.owners.get(j as usize) == Some(&o)) {
                             continue;
                         }
                         let q = self.pts[j as usize];

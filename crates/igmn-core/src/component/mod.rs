@@ -254,6 +254,7 @@ impl Component {
 
     /// Updates the component with data vector z given `e = z − μ` (old mean), `u` = Λe (fast) and
     /// `q` = d², and posterior `w` (docs/algorithm.md §2–3).
+    #[inline]
     pub fn update(
         &mut self,
         e: &[f64],
@@ -265,9 +266,22 @@ impl Component {
         self.age += 1;
         self.sp += w;
         if w == 0.0 {
-            // ω = 0: mean and covariance are unchanged exactly; skip the O(D²) work.
+            // ω = 0: mean and covariance are unchanged exactly; skip the O(D²) work. Inlined
+            // into the caller's loop: most of a wide map's components, per reading.
             return UpdateEffect::default();
         }
+        self.update_weighted(e, u, q, w, ctx)
+    }
+
+    /// The part of [`Component::update`] for a positive posterior (age and sp already counted).
+    fn update_weighted(
+        &mut self,
+        e: &[f64],
+        u: &[f64],
+        q: f64,
+        w: f64,
+        ctx: &UpdateCtx,
+    ) -> UpdateEffect {
         // The learning-rate floor (off at 0): ω ≥ recency·w.
         let omega = (w / self.sp).max(ctx.recency * w);
         for (m, ei) in self.mean.iter_mut().zip(e) {

@@ -333,13 +333,6 @@ impl Igmn {
         let par = self.parallel(k);
         let sc = &mut self.scratch;
         let one = |c: &mut Component, e: &[f64], u: &[f64], q: f64, w: f64| -> Tally {
-            if w == 0.0 {
-                // What `update` does at ω = 0 (aged, sp + 0), without the call: most of a
-                // wide map's components, per reading.
-                c.age += 1;
-                c.sp += w;
-                return Tally::default();
-            }
             Tally::from(c.update(e, u, q, w, &ctx))
         };
         let tally = if par {
