@@ -373,6 +373,12 @@ impl Rect {
 
     /// `true` if the rectangle overlaps the circle.
     pub fn overlaps_circle(&self, c: &Circle) -> bool {
+        // As for segments: a circle farther from the centre than the corners plus its radius
+        // cannot touch (the cheap test, with a slack far above rounding), then the exact one.
+        let reach = self.circumradius() + c.r.max(0.0);
+        if self.centre.dist(c.c) > reach + 1e-9 * (1.0 + reach) {
+            return false;
+        }
         self.closest(c.c).dist(c.c) < c.r
     }
 }

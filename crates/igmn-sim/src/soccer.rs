@@ -4,7 +4,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::env::{Environment, Step, check_action};
 use crate::error::{Result, SimError};
-use crate::geometry::{Circle, Segment, Vec2};
+use crate::geometry::{Circle, Rect, Segment, Vec2};
 use crate::noise::Noise;
 use crate::robot::{Robot, RobotParams};
 use crate::sensors::SonarArray;
@@ -170,6 +170,13 @@ impl Soccer {
     /// Advances the ball by `h` seconds: rolling friction, then impacts with walls, posts and
     /// the robot body (moving with linear velocity `rv` and angular velocity `rw`).
     pub fn advance_ball(&mut self, h: f64, rv: Vec2, rw: f64) {
+        let body = self.robot.body();
+        self.advance_ball_by(h, rv, rw, &body);
+    }
+
+    /// [`Soccer::advance_ball`] against the robot's `body` (computed once per control step:
+    /// the robot does not move during the ball's sub-steps).
+    fn advance_ball_by(&mut self, h: f64, rv: Vec2, rw: f64, body: &Rect) {
         let p = self.params;
         let r = p.ball_radius;
         let speed = self.ball.vel.norm();
@@ -190,7 +197,6 @@ impl Soccer {
                 self.ball.vel = bounce(self.ball.vel, n, p.wall_restitution);
             }
         }
-        let body = self.robot.body();
         // A ball farther from the body's centre than its corners plus the radius cannot touch
         // it: skip the exact test (two rotations) then.
         let reach = body.circumradius() + r;
@@ -294,6 +300,12 @@ impl Soccer {
     }
 }
 
+/// `true` if the two balls are equal bit for bit (a NaN equals itself; 0 and −0 differ).
+fn same_bits(a: &Ball, b: &Ball) -> bool {
+    let bits = |x: &Ball| [x.pos.x, x.pos.y, x.vel.x, x.vel.y].map(f64::to_bits);
+    bits(a) == bits(b)
+}
+
 fn collide_segment(ball: &mut Ball, s: &Segment, r: f64, e: f64) {
     let q = s.closest(ball.pos);
     let d = ball.pos.minus(q);
@@ -367,8 +379,15 @@ impl Soccer {
         let rv = after.pos().minus(before.pos()).scale(1.0 / p.dt);
         let rw = crate::geometry::wrap_angle(after.theta - before.theta) / p.dt;
         let n = p.substeps.max(1);
+        let body = self.robot.body();
         for _ in 0..n {
-            self.advance_ball(p.dt / n as f64, rv, rw);
+            let was = self.ball;
+            self.advance_ball_by(p.dt / n as f64, rv, rw, &body);
+            // A sub-step that left the ball exactly as it was (at rest, touching nothing) is
+            // the step every later one would repeat with the same inputs: nothing more moves.
+            if same_bits(&was, &self.ball) {
+                break;
+            }
         }
         self.time += p.dt;
         self.judge();

@@ -22,10 +22,11 @@ pub struct ScalarFamily {
     nv: usize,
     /// Per component, a record of 4 + 3|V| + |V|² values (offsets below): log p(j) −
     /// ½((D − 1) ln 2π + log|C| + ln λ_tt) − ½ e_Fᵀ Λ_FF e_F; λ_F · e_F with λ = Λ_{·,t}; λ_tt;
-    /// μ_t; μ_V; g = Λ_VF e_F; λ_V; Λ_VV (row-major). The components are stored in the order
-    /// of `bound`.
+    /// μ_t; μ_V; g = Λ_VF e_F; λ_V; Λ_VV (row-major). In the network's order of components.
     rec: Vec<f64>,
-    /// Per component: an upper bound of its log weight over every candidate (see
+    /// The components (indices of records) in the order a recall visits them: that of `bound`.
+    order: Vec<usize>,
+    /// Per component of `order`: an upper bound of its log weight over every candidate (see
     /// [`Igmn::scalar_family`]): decreasing over the first `SORTED`, the rest below those.
     bound: Vec<f64>,
     /// How far below the largest log weight a component's bound must lie to be skipped:
@@ -116,8 +117,11 @@ impl Igmn {
         let (k, nv) = (self.comps.len(), v.len());
         let w = 4 + 3 * nv + nv * nv;
         let (g_at, lam_v_at, lvv_at) = (MU_V + nv, MU_V + 2 * nv, MU_V + 3 * nv);
-        let mut recs = vec![0.0; k * w];
-        let mut keys: Vec<(f64, usize)> = Vec::with_capacity(k);
+        // The records in the network's order, written once each (no zeroing, no permuting
+        // copy: the recall visits them through `order`).
+        let mut recs: Vec<f64> = Vec::with_capacity(k * w);
+        let mut r = vec![0.0; w];
+        let mut bounds: Vec<f64> = Vec::with_capacity(k);
         // M = [[Λ_VV, λ_V], [λ_Vᵀ, λ_tt]] and b = (g, l_F), per component, from its record.
         let n1 = nv + 1;
         let mut m_buf = vec![0.0; n1 * n1];
@@ -125,7 +129,7 @@ impl Igmn {
         let mut e_f = vec![0.0; f.len()];
         let mut u = vec![0.0; d];
         let fast = self.engine() == Engine::Fast;
-        for (j, (c, r)) in self.comps.iter().zip(recs.chunks_exact_mut(w)).enumerate() {
+        for c in &self.comps {
             // Λ and, in the fast engine, its pending rank-one update (σ, scale, v): the true
             // precision is (Λ − σ·v vᵀ)·scale, read entry by entry as `rank_one_scaled` writes
             // it instead of materialised (K copies of a D × D matrix per family).
@@ -209,7 +213,8 @@ impl Igmn {
                     None => f64::INFINITY,
                 }
             };
-            keys.push((if bound.is_nan() { f64::INFINITY } else { bound }, j));
+            bounds.push(if bound.is_nan() { f64::INFINITY } else { bound });
+            recs.extend_from_slice(&r);
         }
         // Decreasing bound, ties by index: a total order (f64::total_cmp's, as integers,
         // complemented so that ascending is decreasing), so the result does not depend on the
@@ -219,13 +224,18 @@ impl Igmn {
             let bits = b.to_bits() as i64;
             !(bits ^ (((bits >> 63) as u64) >> 1) as i64)
         };
-        let keyed: Vec<(i64, usize)> = keys.iter().map(|&(b, j)| (order(b), j)).collect();
+        let keyed: Vec<(i64, usize)> = bounds
+            .iter()
+            .enumerate()
+            .map(|(j, &b)| (order(b), j))
+            .collect();
         let ranked: Vec<(i64, usize)> = if k > SORTED {
             // The SORTED-th key, then one pass in index order: the keys up to it (exactly
             // SORTED, the keys being distinct) sorted, the rest as they come.
-            let mut sel = keyed.clone();
-            let kth = *sel.select_nth_unstable(SORTED - 1).1;
-            let mut top: Vec<(i64, usize)> = keyed.iter().copied().filter(|x| *x <= kth).collect();
+            let mut top = keyed.clone();
+            let kth = *top.select_nth_unstable(SORTED - 1).1;
+            top.clear();
+            top.extend(keyed.iter().copied().filter(|x| *x <= kth));
             top.sort_unstable();
             top.extend(keyed.iter().copied().filter(|x| *x > kth));
             top
@@ -234,16 +244,12 @@ impl Igmn {
             all.sort_unstable();
             all
         };
-        let keys: Vec<(f64, usize)> = ranked.iter().map(|&(_, j)| keys[j]).collect();
-        let mut rec = Vec::with_capacity(k * w);
-        for &(_, j) in &keys {
-            rec.extend_from_slice(&recs[j * w..(j + 1) * w]);
-        }
         Ok(ScalarFamily {
             generation: self.generation,
             nv,
-            rec,
-            bound: keys.iter().map(|&(b, _)| b).collect(),
+            rec: recs,
+            order: ranked.iter().map(|&(_, j)| j).collect(),
+            bound: ranked.iter().map(|&(_, j)| bounds[j]).collect(),
             margin: 53.0 * std::f64::consts::LN_2 + (k as f64).ln(),
         })
     }
@@ -308,7 +314,7 @@ impl ScalarFamily {
         // the largest log weight so far, no later component can carry weight.
         let mut parts: Vec<(f64, f64)> = Vec::with_capacity(self.bound.len().min(64));
         let mut m = f64::NEG_INFINITY;
-        for (j, (r, &bound)) in self.rec.chunks_exact(w).zip(&self.bound).enumerate() {
+        for (j, (&o, &bound)) in self.order.iter().zip(&self.bound).enumerate() {
             if bound < m - self.margin {
                 if j < SORTED {
                     // Every later bound is at most this one.
@@ -316,7 +322,7 @@ impl ScalarFamily {
                 }
                 continue;
             }
-            let (l, mean) = self.log_weight(r, varying_values);
+            let (l, mean) = self.log_weight(&self.rec[o * w..(o + 1) * w], varying_values);
             if l.is_nan() {
                 return Err(IgmnError::Numerical(
                     "marginal likelihood is not a number".into(),
@@ -401,7 +407,8 @@ mod tests {
                         .map(|a| ((ci * 7 + a * 3 + si) % 11) as f64 / 2.5 - 2.0)
                         .collect();
                     let mut m = f64::NEG_INFINITY;
-                    for (r, &b) in f.rec.chunks_exact(w).zip(&f.bound) {
+                    for (&o, &b) in f.order.iter().zip(&f.bound) {
+                        let r = &f.rec[o * w..(o + 1) * w];
                         let (l, _) = f.log_weight(r, &x);
                         assert!(l <= b, "nv {nv}: log weight {l} above its bound {b}");
                         m = m.max(l);
