@@ -354,12 +354,18 @@ impl Rect {
         (self.half_len * self.half_len + self.half_wid * self.half_wid).sqrt()
     }
 
+    /// `true` if something at `dist` from the centre, with `margin` of its own (a radius or a
+    /// clearance), cannot touch the rectangle: the cheap test before an exact one, with a
+    /// slack far above rounding so that it never decides a case the exact test would not.
+    pub fn out_of_reach(&self, dist: f64, margin: f64) -> bool {
+        let reach = self.circumradius() + margin.max(0.0);
+        dist > reach + 1e-9 * (1.0 + reach)
+    }
+
     /// `true` if the rectangle overlaps the segment (with a clearance margin).
     pub fn overlaps_segment(&self, s: &Segment, margin: f64) -> bool {
-        // A segment farther from the centre than the corners (plus the margin) cannot touch:
-        // the cheap test first (with a slack far above rounding), the exact one after.
-        let reach = self.circumradius() + margin.max(0.0);
-        if s.dist(self.centre) > reach + 1e-9 * (1.0 + reach) {
+        // A segment farther from the centre than the corners (plus the margin) cannot touch.
+        if self.out_of_reach(s.dist(self.centre), margin) {
             return false;
         }
         if self.contains(s.a) || self.contains(s.b) {
@@ -373,10 +379,7 @@ impl Rect {
 
     /// `true` if the rectangle overlaps the circle.
     pub fn overlaps_circle(&self, c: &Circle) -> bool {
-        // As for segments: a circle farther from the centre than the corners plus its radius
-        // cannot touch (the cheap test, with a slack far above rounding), then the exact one.
-        let reach = self.circumradius() + c.r.max(0.0);
-        if self.centre.dist(c.c) > reach + 1e-9 * (1.0 + reach) {
+        if self.out_of_reach(self.centre.dist(c.c), c.r) {
             return false;
         }
         self.closest(c.c).dist(c.c) < c.r

@@ -199,8 +199,7 @@ impl Soccer {
         }
         // A ball farther from the body's centre than its corners plus the radius cannot touch
         // it: skip the exact test (two rotations) then.
-        let reach = body.circumradius() + r;
-        if self.ball.pos.dist(body.centre) > reach + 1e-9 * (1.0 + reach) {
+        if body.out_of_reach(self.ball.pos.dist(body.centre), r) {
             return;
         }
         let q = body.closest(self.ball.pos);
