@@ -19,6 +19,29 @@ fn main() {
     s.exploration_halflife = Some(halflife);
     s.network = s.network.clone().delta(delta);
     s.n_step = n_step as usize;
+    let env = |k: &str| {
+        std::env::var(k)
+            .ok()
+            .map(|v| v.parse::<f64>().expect("numeric"))
+    };
+    if let Some(e) = env("EPS_MAX") {
+        s.network = s
+            .network
+            .clone()
+            .novelty(igmn_core::Novelty::ErrorDriven { eps_max: e });
+    }
+    if let Some(r) = env("RECENCY") {
+        s.network = s.network.clone().recency(r);
+    }
+    if let Some(e) = env("EPSILON") {
+        s.epsilon = e;
+    }
+    if let (Some(l), Some(r)) = (env("LEVELS"), env("REFINE")) {
+        s.actions = igmn_rl::experiments::PendulumActions::Search {
+            levels: l as usize,
+            refine: r as usize,
+        };
+    }
     let seeds: Vec<u64> = (first as u64..(first + count) as u64).collect();
     let half = seeds.len().div_ceil(2);
     let runs: Vec<Vec<f64>> = std::thread::scope(|sc| {

@@ -293,6 +293,8 @@ pub struct IgmnSoccer {
     pub shaping: f64,
     /// Domain of the Q values.
     pub q: (f64, f64),
+    /// The Q region's own δ ([`AgentConfig::q_delta`]; `None`: the network's).
+    pub q_delta: Option<f64>,
     /// Domain of each sonar reading (m).
     pub sonar: (f64, f64),
     /// Stop a run once more than this many units were added (`None`: never).
@@ -309,11 +311,12 @@ impl IgmnSoccer {
     /// Ours (docs/rl.md): the agent of the pendulum — continuous wheel speeds by search (a grid
     /// of 3 per wheel and two refinements), ε-greedy 0.3 halving every 100
     /// episodes, 10-step SARSA returns — deciding every 0.5 s with γ = 0.9 per second, with
-    /// potential-based shaping (κ = 60 s). Its network uses the χ² test (β = 0.01) with
+    /// potential-based shaping whose potential is the value of standing still
+    /// ([`IgmnSoccer::still_kappa`]: κ = 9.74 s). Its network uses the χ² test (β = 0.01) with
     /// δ = 0.2: with the preset's Q error over the 8 sonars it added 3,187 units in 20
     /// episodes (measured), and a decision then costs 13 ms.
     pub fn ours() -> Self {
-        IgmnSoccer {
+        let s = IgmnSoccer {
             decision_steps: 10,
             gamma_per_s: 0.9,
             network: IgmnConfig::classic(Vec::new())
@@ -327,11 +330,25 @@ impl IgmnSoccer {
             epsilon: 0.3,
             exploration_halflife: Some(100.0),
             n_step: 10,
-            shaping: 60.0,
+            shaping: 0.0,
             q: (-15.0, 10.0),
+            q_delta: None,
             sonar: (0.1, 5.0),
             unit_cap: None,
+        };
+        IgmnSoccer {
+            shaping: s.still_kappa(),
+            ..s
         }
+    }
+
+    /// The shaping's κ for which Φ = −κ·(a·d_rb + b·d_bg) is the return of a world that
+    /// stays as it is: κ = T / (1 − γ), T the decision's length and γ the discount per
+    /// decision. A decision in which nothing moves pays −c·T (c = a·d_rb + b·d_bg) and gains
+    /// F = (γ − 1)·Φ = c·T back, so its shaped reward is 0: Q̂ learns what an action changes,
+    /// not the distances the sonars cannot see (docs/rl.md).
+    pub fn still_kappa(&self) -> f64 {
+        0.05 * self.decision_steps as f64 / (1.0 - self.gamma())
     }
 
     /// The paper's agent: continuous wheel speeds by the Q_max strategy (eq. 5), a decision
@@ -403,6 +420,7 @@ impl IgmnSoccer {
         .network(self.network.clone())
         .seed(seed);
         cfg.n_step = self.n_step;
+        cfg.q_delta = self.q_delta;
         cfg.exploration_halflife = self.exploration_halflife;
         let exploration = Exploration::EpsilonGreedy(self.epsilon);
         match &self.actions {

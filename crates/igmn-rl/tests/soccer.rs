@@ -35,8 +35,9 @@ fn the_measures_follow_the_outcome_and_the_baselines_are_deterministic() {
 /// The learning run the experiment uses, short enough for CI (debug build). Its agent does not
 /// score within a CI budget (docs/rl.md, "Robot soccer"), so this checks weaker, honest
 /// signals: a run is bit-identical for a seed, the tamed novelty test adds far fewer units
-/// than decisions (the paper's settings add one every ~3), and every episode's measures are
-/// consistent.
+/// than decisions (the paper's settings add one every ~3; the headline agent one every 17 in
+/// these first three episodes of seed 3, when it creates most), and every episode's measures
+/// are consistent.
 #[test]
 fn a_short_soccer_run_is_deterministic_and_adds_few_units() {
     use igmn_rl::soccer::{IgmnSoccer, soccer_run};
@@ -48,7 +49,7 @@ fn a_short_soccer_run_is_deterministic_and_adds_few_units() {
     assert_eq!(a.last_trace, b.last_trace);
     assert!(a.decisions > 0);
     assert!(
-        a.units_added * 20 < a.decisions,
+        a.units_added * 10 < a.decisions,
         "{} units in {} decisions",
         a.units_added,
         a.decisions
@@ -64,4 +65,33 @@ fn a_short_soccer_run_is_deterministic_and_adds_few_units() {
         a.last_trace.len(),
         1 + (last.length_s / 0.5 - 1e-6).ceil() as usize
     );
+}
+
+/// The headline shaping's potential is the return of a world that stays as it is (κ = T/(1 −
+/// γ) = 0.5 / (1 − 0.9^0.5) = 9.74 s): a decision in which nothing moves earns exactly what
+/// eq. 7 charges for it back, one that brings the robot nearer the ball earns more than zero;
+/// without the shaping the same still decision pays eq. 7's −(a·d_rb + b·d_bg)·0.5 s.
+#[test]
+fn standing_still_is_worth_nothing_under_the_headline_shaping() {
+    use igmn_rl::soccer::IgmnSoccer;
+    let s = IgmnSoccer::ours();
+    assert!((s.still_kappa() - 0.5 / (1.0 - 0.9f64.powf(0.5))).abs() < 1e-12);
+    assert_eq!(s.shaping, s.still_kappa());
+    for seed in 0..4 {
+        let mut task = s.task();
+        task.reset(seed);
+        let (drb, dbg) = task.game.distances();
+        let still = task.step(&[0.0, 0.0]).unwrap();
+        assert!(still.reward.abs() < 1e-9, "still: {}", still.reward);
+        let ahead = task.step(&[0.3, 0.3]).unwrap();
+        assert!(ahead.reward > 0.0, "towards the ball: {}", ahead.reward);
+        let mut plain = SoccerTask::new(10);
+        plain.reset(seed);
+        let r = plain.step(&[0.0, 0.0]).unwrap().reward;
+        let l = 18.0;
+        assert!(
+            (r + (drb / (4.0 * l) + 2.0 * dbg / l) * 0.5).abs() < 1e-9,
+            "{r}"
+        );
+    }
 }

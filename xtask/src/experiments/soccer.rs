@@ -194,6 +194,13 @@ pub fn run(quick: bool) -> Result<Results, String> {
                 ..agent.clone()
             },
         ),
+        (
+            "ours with κ = 60 s (the headline before 2026-12-20's standing-still potential)",
+            IgmnSoccer {
+                shaping: 60.0,
+                ..agent.clone()
+            },
+        ),
     ] {
         let mut v = v;
         // The paper's agent can create without bound: its runs stop at 2,000 units.
@@ -638,8 +645,9 @@ pub fn report(r: &Results, fig7: &str, fig8: &str) -> String {
          **The headline agent is ours** (the pendulum's agent, docs/rl.md): wheel speeds by \
          search ({} over ±0.3 m/s), ε-greedy {} halving every {} episodes, {}-step SARSA \
          returns, a decision every {:.2} s with γ = {} per second ({:.3} per decision), \
-         potential-based shaping with κ = {} s (a stated deviation from eq. 7: it keeps eq. 7's \
-         optimal policy), δ = {} with the χ² novelty test ({}) — the paper preset's Q error over \
+         potential-based shaping with κ = {:.2} s, the potential of standing still (a stated \
+         deviation from eq. 7: it keeps eq. 7's optimal policy; a decision in which nothing \
+         moves then earns 0), δ = {} with the χ² novelty test ({}) — the paper preset's Q error over \
          the 8 sonars adds thousands of units within 20 episodes. The paper's agent is the \
          first variant below.\n\n\
          | number | paper | ours | note |\n|---|---:|---:|---|\n",
