@@ -168,12 +168,15 @@ impl IgmnPendulum {
         }
     }
 
-    /// Ours (docs/rl.md): the same preset with δ = 0.05, continuous torques by search (a grid
-    /// of 5 over ±5 N·m and two refinements), ε-greedy 0.3 halving every
-    /// 30 episodes, 10-step returns (1 s), SARSA, and (cos θ, sin θ, ω).
+    /// Ours (docs/rl.md): the same preset's rule (the Q region's error) with δ = 0.05 and
+    /// ε_max = 0.05, continuous torques by search (a grid of 5 over ±5 N·m and two
+    /// refinements), ε-greedy 0.3 halving every 30 episodes, 10-step returns (1 s), SARSA, and
+    /// (cos θ, sin θ, ω).
     pub fn ours() -> Self {
         IgmnPendulum {
-            network: paper_network().delta(0.05),
+            network: paper_network()
+                .delta(0.05)
+                .novelty(igmn_core::Novelty::ErrorDriven { eps_max: 0.05 }),
             actions: PendulumActions::Search {
                 levels: 5,
                 refine: 2,
@@ -199,8 +202,12 @@ impl IgmnPendulum {
             Some(h) => format!("ε-greedy {} halving every {h} episodes", self.epsilon),
             None => format!("ε-greedy {}", self.epsilon),
         };
+        let novelty = match self.network.novelty {
+            igmn_core::Novelty::ErrorDriven { eps_max } => format!("ε_max {eps_max}"),
+            other => format!("{other:?}"),
+        };
         format!(
-            "{actions}, {explore}, {}-step {} returns ({} s), δ {}, observing {}",
+            "{actions}, {explore}, {}-step {} returns ({} s), δ {}, {novelty}, observing {}",
             self.n_step,
             match self.target {
                 crate::Target::Sarsa => "SARSA",

@@ -178,6 +178,16 @@ pub fn run(quick: bool) -> Result<Results, String> {
             })),
         ),
         (
+            "ours with the paper's ε_max = 0.1 (the headline before 2026-12-20)".into(),
+            Variant::Igmn(Box::new(IgmnPendulum {
+                network: ours
+                    .network
+                    .clone()
+                    .novelty(igmn_core::Novelty::ErrorDriven { eps_max: 0.1 }),
+                ..ours.clone()
+            })),
+        ),
+        (
             "ours with a learning-rate floor of 0.01".into(),
             Variant::Igmn(Box::new(IgmnPendulum {
                 network: ours.network.clone().recency(0.01),
