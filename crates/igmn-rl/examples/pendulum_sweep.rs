@@ -2,7 +2,8 @@
 //! (0–49), for choosing settings without looking at the seeds the report uses (docs/rl.md):
 //! `cargo run --release -p igmn-rl --features experiments --example pendulum_sweep --
 //! HALFLIFE DELTA N_STEP FIRST_SEED SEEDS` prints the mean t_up of the first 10 / 20 and last
-//! 10 / 20 of 100 episodes over the seeds (two threads).
+//! 10 / 20 of 100 episodes over the seeds (two threads). Other settings come from the
+//! environment: `EPS_MAX` (the Q error's ε_max), `RECENCY`, `EPSILON`, `LEVELS` with `REFINE`.
 
 use igmn_rl::experiments::{IgmnPendulum, igmn_run};
 

@@ -525,7 +525,7 @@ pub fn report(r: &Results, figure: &str) -> String {
         "Doya's pendulum (m = l = 1, g = 9.81, μ = 0.01, |u| ≤ 5 N·m, Δt = 0.02 s, 20 s episodes \
          from θ(0) ~ U[−π, π], ω(0) = 0, ended early when |θ| > 5π), {} seeds × {} episodes per \
          method; every method meets the same initial angles. **IGMN (ours, the headline)**: the \
-         paper preset's rule (the Q region's error, ε_max = 0.1) with {} — the search takes the \
+         paper preset's rule (the Q region's error) with {} — the search takes the \
          largest recalled Q̂ among the grid's torques and refines around the best — a decision \
          every 0.1 s with γ = 0.9, reward the mean cos θ of the decision. **The paper's agent** (eq. 5, the Q_max \
          strategy, with the paper preset and δ = 0.01) is the first variant below. **Doya's \
