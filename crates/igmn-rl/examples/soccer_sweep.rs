@@ -2,7 +2,7 @@
 //! choosing settings without looking at the seeds the report uses (docs/rl.md):
 //! `cargo run --release -p igmn-rl --features experiments --example soccer_sweep -- EPISODES
 //! FIRST_SEED SEEDS` prints, over the seeds (two threads), the mean ball–goal distance and goal
-//! fraction of the first and last 50 episodes and the units added. Settings other than the
+//! fraction (and the fraction of outs) of the first and last 50 episodes and the units added. Settings other than the
 //! headline's come from the environment: `KAPPA` (the shaping's κ in seconds; `still` for
 //! `IgmnSoccer::still_kappa` after the other settings, the headline's), `Q_LO`/`Q_HI`, `DELTA`, `Q_DELTA`, `BETA`,
 //! `HALFLIFE`, `EPSILON`, `N_STEP`, `GAMMA` (per second).
@@ -74,22 +74,25 @@ fn main() {
     });
     let w = 50.min(episodes);
     let over = |a: usize, b: usize| {
-        let (mut d, mut g, mut n) = (0.0, 0.0, 0.0);
+        let (mut d, mut g, mut o, mut n) = (0.0, 0.0, 0.0, 0.0);
         for r in &runs {
             for e in &r.episodes[a..b] {
                 d += e.final_distance_m;
                 g += e.goal as u8 as f64;
+                // An episode that ended before t_max without a goal ended with an out.
+                o += (!e.goal && e.length_s < 300.0 - 1e-6) as u8 as f64;
                 n += 1.0;
             }
         }
-        (d / n, 100.0 * g / n)
+        (d / n, 100.0 * g / n, 100.0 * o / n)
     };
-    let (d0, g0) = over(0, w);
-    let (d1, g1) = over(episodes - w, episodes);
+    let (d0, g0, o0) = over(0, w);
+    let (d1, g1, o1) = over(episodes - w, episodes);
     let units = runs.iter().map(|r| r.units_added as f64).sum::<f64>() / runs.len() as f64;
     println!(
         "κ {:.2} s, q {:?}, δ {}, {episodes} episodes, seeds {first}–{}: first {w} {d0:.2} m \
-         {g0:.1} % goals, last {w} {d1:.2} m {g1:.1} % goals, {units:.1} units",
+         {g0:.1} % goals {o0:.1} % outs, last {w} {d1:.2} m {g1:.1} % goals {o1:.1} % outs, \
+         {units:.1} units",
         s.shaping,
         s.q,
         s.network.delta,
