@@ -5,7 +5,7 @@
 //! 10 / 20 of 100 episodes over the seeds (two threads). Other settings come from the
 //! environment: `EPS_MAX` (the Q error's ε_max), `RECENCY`, `EPSILON`, `LEVELS` with `REFINE`.
 
-use igmn_rl::experiments::{IgmnPendulum, igmn_run};
+use igmn_rl::experiments::{IgmnPendulum, igmn_run, on_two_threads};
 
 fn main() {
     let args: Vec<f64> = std::env::args()
@@ -44,23 +44,7 @@ fn main() {
         };
     }
     let seeds: Vec<u64> = (first as u64..(first + count) as u64).collect();
-    let half = seeds.len().div_ceil(2);
-    let runs: Vec<Vec<f64>> = std::thread::scope(|sc| {
-        let jobs: Vec<_> = seeds
-            .chunks(half)
-            .map(|c| {
-                let s = &s;
-                sc.spawn(move || {
-                    c.iter()
-                        .map(|&k| igmn_run(s, k, 100).expect("a run").t_up)
-                        .collect::<Vec<_>>()
-                })
-            })
-            .collect();
-        jobs.into_iter()
-            .flat_map(|j| j.join().expect("a thread"))
-            .collect()
-    });
+    let runs = on_two_threads(&seeds, |k| igmn_run(&s, k, 100).expect("a run").t_up);
     let m = |a: usize, b: usize| {
         runs.iter()
             .map(|r| r[a..b].iter().sum::<f64>() / (b - a) as f64)

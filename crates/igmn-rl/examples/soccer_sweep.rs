@@ -8,6 +8,7 @@
 //! `HALFLIFE`, `EPSILON`, `N_STEP`, `GAMMA` (per second).
 
 use igmn_core::Novelty;
+use igmn_rl::experiments::on_two_threads;
 use igmn_rl::soccer::{IgmnSoccer, soccer_run};
 
 fn main() {
@@ -55,22 +56,8 @@ fn main() {
         s.n_step = v as usize;
     }
     let seeds: Vec<u64> = (first as u64..(first + count) as u64).collect();
-    let half = seeds.len().div_ceil(2);
-    let runs: Vec<_> = std::thread::scope(|sc| {
-        let jobs: Vec<_> = seeds
-            .chunks(half)
-            .map(|c| {
-                let s = &s;
-                sc.spawn(move || {
-                    c.iter()
-                        .map(|&k| soccer_run(s, k, episodes, &|| {}).expect("a run"))
-                        .collect::<Vec<_>>()
-                })
-            })
-            .collect();
-        jobs.into_iter()
-            .flat_map(|j| j.join().expect("a thread"))
-            .collect()
+    let runs = on_two_threads(&seeds, |k| {
+        soccer_run(&s, k, episodes, &|| {}).expect("a run")
     });
     let w = 50.min(episodes);
     let over = |a: usize, b: usize| {

@@ -240,6 +240,25 @@ impl Default for IgmnPendulum {
     }
 }
 
+/// Calls `f` for every seed on two threads (the first half of the seeds on one, the rest on
+/// the other) and returns the results in the seeds' order — for the sweep examples, which
+/// compare settings over blocks of seeds on this project's two cores.
+pub fn on_two_threads<T: Send>(seeds: &[u64], f: impl Fn(u64) -> T + Sync) -> Vec<T> {
+    let half = seeds.len().div_ceil(2).max(1);
+    std::thread::scope(|sc| {
+        let jobs: Vec<_> = seeds
+            .chunks(half)
+            .map(|c| {
+                let f = &f;
+                sc.spawn(move || c.iter().map(|&k| f(k)).collect::<Vec<T>>())
+            })
+            .collect();
+        jobs.into_iter()
+            .flat_map(|j| j.join().expect("a sweep thread panicked"))
+            .collect()
+    })
+}
+
 /// One learning run: t_up per episode and what the learner grew.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Run {
@@ -425,4 +444,18 @@ pub fn doya_run_with(mut cfg: DoyaConfig, episodes: usize) -> Result<Run, RlErro
         wall_s: t0.elapsed().as_secs_f64(),
         capped: false,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::on_two_threads;
+
+    #[test]
+    fn two_threads_keep_the_seeds_order() {
+        for n in [0u64, 1, 2, 5] {
+            let seeds: Vec<u64> = (10..10 + n).collect();
+            let got = on_two_threads(&seeds, |k| k * k);
+            assert_eq!(got, seeds.iter().map(|k| k * k).collect::<Vec<_>>());
+        }
+    }
 }
