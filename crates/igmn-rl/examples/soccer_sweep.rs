@@ -4,7 +4,8 @@
 //! FIRST_SEED SEEDS` prints, over the seeds (two threads), the mean ball–goal distance and goal
 //! fraction (and the fraction of outs) of the first and last 50 episodes and the units added. Settings other than the
 //! headline's come from the environment: `KAPPA` (the shaping's κ in seconds; `still` for
-//! `IgmnSoccer::still_kappa` after the other settings, the headline's), `Q_LO`/`Q_HI`, `DELTA`, `Q_DELTA`, `BETA`,
+//! `IgmnSoccer::still_kappa` at the `GAMMA` given; without `KAPPA` κ stays the headline's
+//! 9.74 s whatever `GAMMA` is), `Q_LO`/`Q_HI`, `DELTA`, `Q_DELTA`, `BETA`,
 //! `HALFLIFE`, `EPSILON`, `N_STEP`, `GAMMA` (per second).
 
 use igmn_core::Novelty;
