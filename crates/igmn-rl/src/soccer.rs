@@ -348,7 +348,12 @@ impl IgmnSoccer {
     /// F = (γ − 1)·Φ = c·T back, so its shaped reward is 0: Q̂ learns what an action changes,
     /// not the distances the sonars cannot see (docs/rl.md).
     pub fn still_kappa(&self) -> f64 {
-        0.05 * self.decision_steps as f64 / (1.0 - self.gamma())
+        self.decision_s() / (1.0 - self.gamma())
+    }
+
+    /// A decision's length in seconds (the simulator's Δt times `decision_steps`).
+    pub fn decision_s(&self) -> f64 {
+        SoccerParams::default().dt * self.decision_steps as f64
     }
 
     /// The paper's agent: continuous wheel speeds by the Q_max strategy (eq. 5), a decision
@@ -395,7 +400,7 @@ impl IgmnSoccer {
 
     /// Discount per decision.
     pub fn gamma(&self) -> f64 {
-        self.gamma_per_s.powf(0.05 * self.decision_steps as f64)
+        self.gamma_per_s.powf(self.decision_s())
     }
 
     /// The task these settings learn (its decision length and shaping).

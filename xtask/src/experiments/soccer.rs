@@ -283,7 +283,7 @@ pub fn results_json(r: &Results) -> serde_json::Value {
             "scripted": summary(&r.scripted),
         },
         "agent": {
-            "decision_s": r.agent.decision_steps as f64 * 0.05,
+            "decision_s": r.agent.decision_s(),
             "gamma": r.agent.gamma(),
             "delta": r.agent.network.delta,
             "novelty": format!("{:?}", r.agent.network.novelty),
@@ -662,7 +662,7 @@ pub fn report(r: &Results, fig7: &str, fig8: &str) -> String {
         a.exploration_halflife
             .map_or("— (never)".to_string(), |h| format!("{h}")),
         a.n_step,
-        a.decision_steps as f64 * 0.05,
+        a.decision_s(),
         a.gamma_per_s,
         a.gamma(),
         a.shaping,
