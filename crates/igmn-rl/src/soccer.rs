@@ -316,7 +316,7 @@ impl IgmnSoccer {
     /// δ = 0.2: with the preset's Q error over the 8 sonars it added 3,187 units in 20
     /// episodes (measured), and a decision then costs 13 ms.
     pub fn ours() -> Self {
-        let s = IgmnSoccer {
+        let mut s = IgmnSoccer {
             decision_steps: 10,
             gamma_per_s: 0.9,
             network: IgmnConfig::classic(Vec::new())
@@ -336,10 +336,8 @@ impl IgmnSoccer {
             sonar: (0.1, 5.0),
             unit_cap: None,
         };
-        IgmnSoccer {
-            shaping: s.still_kappa(),
-            ..s
-        }
+        s.shaping = s.still_kappa();
+        s
     }
 
     /// The shaping's κ for which Φ = −κ·(a·d_rb + b·d_bg) is the return of a world that
