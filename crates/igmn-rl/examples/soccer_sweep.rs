@@ -6,11 +6,16 @@
 //! headline's come from the environment: `KAPPA` (the shaping's κ in seconds; `still` for
 //! `IgmnSoccer::still_kappa` at the `GAMMA` given; without `KAPPA` κ stays the headline's
 //! 9.74 s whatever `GAMMA` is), `Q_LO`/`Q_HI`, `DELTA`, `Q_DELTA`, `BETA`,
-//! `HALFLIFE`, `EPSILON`, `N_STEP`, `GAMMA` (per second).
+//! `HALFLIFE`, `EPSILON`, `N_STEP`, `GAMMA` (per second), `RECENCY` (the learning-rate floor), `TARGET=q`
+//! (Q-learning targets), `BALL` (the robot–ball shaping
+//! term per metre, `IgmnSoccer::ball_shaping`), `LEVELS` with `REFINE` (the search's grid per
+//! wheel and its refinement rounds); with `PER_SEED` set it prints each seed's last 50
+//! episodes too; with `CHASER` set it runs the sonar chaser on the placements
+//! of the last 50 episodes instead.
 
 use igmn_core::Novelty;
 use igmn_rl::experiments::on_two_threads;
-use igmn_rl::soccer::{IgmnSoccer, soccer_run};
+use igmn_rl::soccer::{Baseline, IgmnSoccer, baseline_run, soccer_run};
 
 fn main() {
     let args: Vec<usize> = std::env::args()
@@ -31,6 +36,21 @@ fn main() {
         Some("still") => s.shaping = s.still_kappa(),
         Some(k) => s.shaping = k.parse().expect("numeric"),
         None => {}
+    }
+    if let (Some(l), Some(r)) = (num("LEVELS"), num("REFINE")) {
+        s.actions = igmn_rl::soccer::SoccerActions::Search {
+            levels: l as usize,
+            refine: r as usize,
+        };
+    }
+    if let Some(v) = num("RECENCY") {
+        s.network = s.network.clone().recency(v);
+    }
+    if env("TARGET").as_deref() == Some("q") {
+        s.target = igmn_rl::Target::QLearning;
+    }
+    if let Some(v) = num("BALL") {
+        s.ball_shaping = v;
     }
     if let Some(v) = num("Q_LO") {
         s.q.0 = v;
@@ -57,6 +77,30 @@ fn main() {
         s.n_step = v as usize;
     }
     let seeds: Vec<u64> = (first as u64..(first + count) as u64).collect();
+    if env("CHASER").is_some() {
+        // The sonar chaser on the same placements as the last 50 episodes.
+        let w = 50.min(episodes);
+        let eps = on_two_threads(&seeds, |k| {
+            baseline_run(
+                Baseline::Scripted,
+                s.decision_steps,
+                k,
+                episodes - w..episodes,
+            )
+            .expect("a run")
+        });
+        let all: Vec<_> = eps.iter().flatten().collect();
+        let n = all.len() as f64;
+        let d = all.iter().map(|e| e.final_distance_m).sum::<f64>() / n;
+        let g = 100.0 * all.iter().filter(|e| e.goal).count() as f64 / n;
+        println!(
+            "sonar chaser, seeds {first}–{}, episodes {}–{}: {d:.2} m, {g:.1} % goals",
+            first + count - 1,
+            episodes - w,
+            episodes - 1
+        );
+        return;
+    }
     let runs = on_two_threads(&seeds, |k| {
         soccer_run(&s, k, episodes, &|| {}).expect("a run")
     });
@@ -67,13 +111,23 @@ fn main() {
             for e in &r.episodes[a..b] {
                 d += e.final_distance_m;
                 g += e.goal as u8 as f64;
-                // An episode that ended before t_max without a goal ended with an out.
-                o += (!e.goal && e.length_s < 300.0 - 1e-6) as u8 as f64;
+                o += e.out as u8 as f64;
                 n += 1.0;
             }
         }
         (d / n, 100.0 * g / n, 100.0 * o / n)
     };
+    if env("PER_SEED").is_some() {
+        for (k, r) in seeds.iter().zip(&runs) {
+            let l = &r.episodes[episodes - w..];
+            let d = l.iter().map(|e| e.final_distance_m).sum::<f64>() / w as f64;
+            let g = l.iter().filter(|e| e.goal).count();
+            println!(
+                "seed {k}: last {w} {d:.2} m, {g} goals, {} units",
+                r.units_added
+            );
+        }
+    }
     let (d0, g0, o0) = over(0, w);
     let (d1, g1, o1) = over(episodes - w, episodes);
     let units = runs.iter().map(|r| r.units_added as f64).sum::<f64>() / runs.len() as f64;

@@ -36,6 +36,9 @@ pub struct SoccerTask {
     /// weights of eq. 7; Φ = 0 at the end of an episode. Ng, Harada & Russell (1999): it keeps
     /// the optimal policy of the unshaped task.
     pub shaping: f64,
+    /// A second potential-based shaping term on the robot–ball distance alone (a stated
+    /// deviation from eq. 7; 0: off): Φ gains −`ball_shaping`·d_rb, reward units per metre.
+    pub ball_shaping: f64,
     /// The discount per decision the shaping uses (the learner's γ).
     pub shaping_gamma: f64,
     phi: f64,
@@ -49,6 +52,7 @@ impl SoccerTask {
             decision_steps: decision_steps.max(1),
             trace: None,
             shaping: 0.0,
+            ball_shaping: 0.0,
             shaping_gamma: 1.0,
             phi: 0.0,
         }
@@ -56,12 +60,12 @@ impl SoccerTask {
 
     /// Φ of the current state (0 when shaping is off).
     fn potential(&self) -> f64 {
-        if self.shaping == 0.0 {
+        if self.shaping == 0.0 && self.ball_shaping == 0.0 {
             return 0.0;
         }
         let (drb, dbg) = self.game.distances();
         let l = self.game.params.field_length;
-        -self.shaping * (drb / (4.0 * l) + 2.0 * dbg / l)
+        -self.shaping * (drb / (4.0 * l) + 2.0 * dbg / l) - self.ball_shaping * drb
     }
 
     fn record(&mut self) {
@@ -105,7 +109,7 @@ impl Environment for SoccerTask {
         }
         self.record();
         let outcome = self.game.outcome;
-        if self.shaping != 0.0 {
+        if self.shaping != 0.0 || self.ball_shaping != 0.0 {
             // Φ = 0 at a terminal state (a goal or an out); a timeout is not terminal.
             let next = if matches!(outcome, Outcome::Goal | Outcome::Out) {
                 0.0
@@ -133,6 +137,8 @@ pub struct SoccerEpisode {
     pub time_to_goal_s: f64,
     /// The episode ended with a goal.
     pub goal: bool,
+    /// The episode ended with the ball out of the field.
+    pub out: bool,
     /// The sum of the rewards.
     pub ret: f64,
     /// The episode's length (s).
@@ -152,6 +158,7 @@ pub fn soccer_episode<L: Learner + ?Sized>(
         final_distance_m: if goal { 0.0 } else { g.distances().1 },
         time_to_goal_s: if goal { g.time } else { g.params.max_time },
         goal,
+        out: g.outcome == Outcome::Out,
         ret: ep.ret,
         length_s: g.time,
     })
@@ -289,8 +296,12 @@ pub struct IgmnSoccer {
     pub exploration_halflife: Option<f64>,
     /// Rewards summed before bootstrapping ([`AgentConfig::n_step`]).
     pub n_step: usize,
+    /// The TD target (SARSA for every preset).
+    pub target: Target,
     /// Potential-based shaping κ in seconds ([`SoccerTask::shaping`]; 0: eq. 7 alone).
     pub shaping: f64,
+    /// The robot–ball shaping term per metre ([`SoccerTask::ball_shaping`]; 0: none).
+    pub ball_shaping: f64,
     /// Domain of the Q values.
     pub q: (f64, f64),
     /// The Q region's own δ ([`AgentConfig::q_delta`]; `None`: the network's).
@@ -330,7 +341,9 @@ impl IgmnSoccer {
             epsilon: 0.3,
             exploration_halflife: Some(100.0),
             n_step: 10,
+            target: Target::Sarsa,
             shaping: 0.0,
+            ball_shaping: 0.0,
             q: (-15.0, 10.0),
             q_delta: None,
             sonar: (0.1, 5.0),
@@ -405,6 +418,7 @@ impl IgmnSoccer {
     pub fn task(&self) -> SoccerTask {
         let mut t = SoccerTask::new(self.decision_steps);
         t.shaping = self.shaping;
+        t.ball_shaping = self.ball_shaping;
         t.shaping_gamma = self.gamma();
         t
     }
@@ -419,7 +433,7 @@ impl IgmnSoccer {
             self.q,
             self.gamma(),
         )
-        .target(Target::Sarsa)
+        .target(self.target)
         .network(self.network.clone())
         .seed(seed);
         cfg.n_step = self.n_step;

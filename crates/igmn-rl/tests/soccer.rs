@@ -17,9 +17,12 @@ fn the_measures_follow_the_outcome_and_the_baselines_are_deterministic() {
             assert_eq!(e.final_distance_m, 0.0);
             assert!((e.time_to_goal_s - e.length_s).abs() < 1e-9);
             assert!(e.time_to_goal_s < 300.0);
+            assert!(!e.out);
         } else {
             assert_eq!(e.time_to_goal_s, 300.0);
             assert!(e.final_distance_m > 0.0);
+            // Without a goal an episode ends with an out or at t_max.
+            assert_eq!(e.out, e.length_s < 300.0 - 1e-6, "{e:?}");
         }
         // Deterministic for a seed.
         let again = soccer_episode(&mut task, &mut SonarChaser::new(bounds[0].1), seed).unwrap();
@@ -94,4 +97,58 @@ fn standing_still_is_worth_nothing_under_the_headline_shaping() {
             "{r}"
         );
     }
+}
+
+/// The robot–ball term adds −λ·d_rb to the potential: a still decision then earns
+/// (1 − γ)·λ·d_rb on top of the headline's 0, and Φ is 0 after a terminal step as before.
+#[test]
+fn the_robot_ball_term_pays_its_discounted_potential_on_a_still_decision() {
+    use igmn_rl::soccer::IgmnSoccer;
+    let s = IgmnSoccer {
+        ball_shaping: 0.5,
+        ..IgmnSoccer::ours()
+    };
+    let g = s.gamma();
+    for seed in 0..4 {
+        let mut task = s.task();
+        task.reset(seed);
+        let (drb, _) = task.game.distances();
+        let still = task.step(&[0.0, 0.0]).unwrap();
+        let want = (1.0 - g) * 0.5 * drb;
+        assert!(
+            (still.reward - want).abs() < 1e-9,
+            "{} against {want}",
+            still.reward
+        );
+    }
+    // Off, the term changes nothing.
+    let mut off = IgmnSoccer::ours().task();
+    off.reset(0);
+    assert!(off.step(&[0.0, 0.0]).unwrap().reward.abs() < 1e-9);
+}
+
+/// `IgmnSoccer::target` reaches the agent: a short run with Q-learning targets differs from
+/// the SARSA run on the same seed, and every preset keeps SARSA.
+#[test]
+fn the_soccer_target_setting_reaches_the_agent() {
+    use igmn_rl::Target;
+    use igmn_rl::soccer::{IgmnSoccer, soccer_run};
+    for s in [
+        IgmnSoccer::ours(),
+        IgmnSoccer::first_reading(),
+        IgmnSoccer::paper(igmn_core::IgmnConfig::paper(Vec::new()), 10),
+    ] {
+        assert_eq!(s.target, Target::Sarsa);
+    }
+    let sarsa = IgmnSoccer::ours();
+    let q = IgmnSoccer {
+        target: Target::QLearning,
+        ..IgmnSoccer::ours()
+    };
+    let a = soccer_run(&sarsa, 3, 3, &|| {}).unwrap();
+    let b = soccer_run(&q, 3, 3, &|| {}).unwrap();
+    assert_ne!(
+        a.episodes.iter().map(|e| e.ret).collect::<Vec<_>>(),
+        b.episodes.iter().map(|e| e.ret).collect::<Vec<_>>()
+    );
 }

@@ -235,6 +235,7 @@ fn summary(e: &[SoccerEpisode]) -> serde_json::Value {
         "final_distance_m": mean(e.iter().map(|x| x.final_distance_m)),
         "time_to_goal_s": mean(e.iter().map(|x| x.time_to_goal_s)),
         "goal_fraction": mean(e.iter().map(|x| x.goal as u8 as f64)),
+        "out_fraction": mean(e.iter().map(|x| x.out as u8 as f64)),
         "episodes": e.len(),
     })
 }
@@ -264,6 +265,7 @@ pub fn results_json(r: &Results) -> serde_json::Value {
             "final_distance_m": r.last100(|e| e.final_distance_m),
             "time_to_goal_s": r.last100(|e| e.time_to_goal_s),
             "goal_fraction": r.last100(|e| e.goal as u8 as f64),
+            "out_fraction": r.last100(|e| e.out as u8 as f64),
         },
         "landmarks": {
             "distance_below_half_of_first50_episode": r.distance_landmark(),
@@ -749,7 +751,7 @@ pub fn report(r: &Results, fig7: &str, fig8: &str) -> String {
     }
     out.push_str(&format!(
         "\nBaselines on the same placements (the last {} of each seed's episodes):\n\n\
-         | policy | ball–goal distance | time to goal | goals |\n|---|---:|---:|---:|\n",
+         | policy | ball–goal distance | time to goal | goals | outs |\n|---|---:|---:|---:|---:|\n",
         s.baseline_episodes
     ));
     for (name, e) in [
@@ -757,21 +759,24 @@ pub fn report(r: &Results, fig7: &str, fig8: &str) -> String {
         ("random wheel speeds".to_string(), Some(&r.random)),
         ("scripted sonar chaser".to_string(), Some(&r.scripted)),
     ] {
-        let (d, t, g) = match e {
+        let (d, t, g, o) = match e {
             None => (
                 r.last100(|e| e.final_distance_m),
                 r.last100(|e| e.time_to_goal_s),
                 r.last100(|e| e.goal as u8 as f64),
+                r.last100(|e| e.out as u8 as f64),
             ),
             Some(v) => (
                 mean(v.iter().map(|x| x.final_distance_m)),
                 mean(v.iter().map(|x| x.time_to_goal_s)),
                 mean(v.iter().map(|x| x.goal as u8 as f64)),
+                mean(v.iter().map(|x| x.out as u8 as f64)),
             ),
         };
         out.push_str(&format!(
-            "| {name} | {d:.2} m | {t:.1} s | {:.1} % |\n",
-            100.0 * g
+            "| {name} | {d:.2} m | {t:.1} s | {:.1} % | {:.1} % |\n",
+            100.0 * g,
+            100.0 * o
         ));
     }
     out.push_str(&format!(
