@@ -6,16 +6,15 @@
 //! headline's come from the environment: `KAPPA` (the shaping's κ in seconds; `still` for
 //! `IgmnSoccer::still_kappa` at the `GAMMA` given; without `KAPPA` κ stays the headline's
 //! 9.74 s whatever `GAMMA` is), `Q_LO`/`Q_HI`, `DELTA`, `Q_DELTA`, `BETA`,
-//! `HALFLIFE`, `EPSILON`, `N_STEP`, `GAMMA` (per second), `RECENCY` (the learning-rate floor), `TARGET=q`
-//! (Q-learning targets), `BALL` (the robot–ball shaping
-//! term per metre, `IgmnSoccer::ball_shaping`), `LEVELS` with `REFINE` (the search's grid per
-//! wheel and its refinement rounds); with `PER_SEED` set it prints each seed's last 50
-//! episodes too; with `CHASER` set it runs the sonar chaser on the placements
-//! of the last 50 episodes instead.
+//! `HALFLIFE`, `EPSILON`, `N_STEP`, `GAMMA` (per second), `RECENCY` (the learning-rate
+//! floor), `TARGET=q` (Q-learning targets), `BALL` (the robot–ball shaping term per metre,
+//! `IgmnSoccer::ball_shaping`), `LEVELS` with `REFINE` (the search's grid per wheel and its
+//! refinement rounds). With `PER_SEED` set it prints each seed's last 50 episodes too; with
+//! `CHASER` set it runs the sonar chaser on the placements of the last 50 episodes instead.
 
 use igmn_core::Novelty;
 use igmn_rl::experiments::on_two_threads;
-use igmn_rl::soccer::{Baseline, IgmnSoccer, baseline_run, soccer_run};
+use igmn_rl::soccer::{Baseline, IgmnSoccer, SoccerEpisode, baseline_run, soccer_run};
 
 fn main() {
     let args: Vec<usize> = std::env::args()
@@ -89,15 +88,14 @@ fn main() {
             )
             .expect("a run")
         });
-        let all: Vec<_> = eps.iter().flatten().collect();
-        let n = all.len() as f64;
-        let d = all.iter().map(|e| e.final_distance_m).sum::<f64>() / n;
-        let g = 100.0 * all.iter().filter(|e| e.goal).count() as f64 / n;
+        let m = Measures::of(eps.iter().flatten());
         println!(
-            "sonar chaser, seeds {first}–{}, episodes {}–{}: {d:.2} m, {g:.1} % goals",
+            "sonar chaser, seeds {first}–{}, episodes {}–{}: {:.2} m, {:.1} % goals",
             first + count - 1,
             episodes - w,
-            episodes - 1
+            episodes - 1,
+            m.distance,
+            m.percent(m.goals)
         );
         return;
     }
@@ -106,25 +104,15 @@ fn main() {
     });
     let w = 50.min(episodes);
     let over = |a: usize, b: usize| {
-        let (mut d, mut g, mut o, mut n) = (0.0, 0.0, 0.0, 0.0);
-        for r in &runs {
-            for e in &r.episodes[a..b] {
-                d += e.final_distance_m;
-                g += e.goal as u8 as f64;
-                o += e.out as u8 as f64;
-                n += 1.0;
-            }
-        }
-        (d / n, 100.0 * g / n, 100.0 * o / n)
+        let m = Measures::of(runs.iter().flat_map(|r| &r.episodes[a..b]));
+        (m.distance, m.percent(m.goals), m.percent(m.outs))
     };
     if env("PER_SEED").is_some() {
         for (k, r) in seeds.iter().zip(&runs) {
-            let l = &r.episodes[episodes - w..];
-            let d = l.iter().map(|e| e.final_distance_m).sum::<f64>() / w as f64;
-            let g = l.iter().filter(|e| e.goal).count();
+            let m = Measures::of(&r.episodes[episodes - w..]);
             println!(
-                "seed {k}: last {w} {d:.2} m, {g} goals, {} units",
-                r.units_added
+                "seed {k}: last {w} {:.2} m, {} goals, {} units",
+                m.distance, m.goals, r.units_added
             );
         }
     }
@@ -140,4 +128,34 @@ fn main() {
         s.network.delta,
         first + count - 1
     );
+}
+
+/// The mean ball–goal distance, the goals and the outs of a set of episodes.
+struct Measures {
+    distance: f64,
+    goals: usize,
+    outs: usize,
+    n: usize,
+}
+
+impl Measures {
+    fn of<'a>(episodes: impl IntoIterator<Item = &'a SoccerEpisode>) -> Self {
+        let mut m = Measures {
+            distance: 0.0,
+            goals: 0,
+            outs: 0,
+            n: 0,
+        };
+        for e in episodes {
+            m.distance += e.final_distance_m;
+            m.goals += e.goal as usize;
+            m.outs += e.out as usize;
+            m.n += 1;
+        }
+        m.distance /= m.n as f64;
+        m
+    }
+    fn percent(&self, count: usize) -> f64 {
+        100.0 * count as f64 / self.n as f64
+    }
 }

@@ -58,9 +58,14 @@ impl SoccerTask {
         }
     }
 
+    /// Whether either shaping term is on.
+    fn shaped(&self) -> bool {
+        self.shaping != 0.0 || self.ball_shaping != 0.0
+    }
+
     /// Φ of the current state (0 when shaping is off).
     fn potential(&self) -> f64 {
-        if self.shaping == 0.0 && self.ball_shaping == 0.0 {
+        if !self.shaped() {
             return 0.0;
         }
         let (drb, dbg) = self.game.distances();
@@ -109,7 +114,7 @@ impl Environment for SoccerTask {
         }
         self.record();
         let outcome = self.game.outcome;
-        if self.shaping != 0.0 || self.ball_shaping != 0.0 {
+        if self.shaped() {
             // Φ = 0 at a terminal state (a goal or an out); a timeout is not terminal.
             let next = if matches!(outcome, Outcome::Goal | Outcome::Out) {
                 0.0

@@ -100,7 +100,7 @@ fn standing_still_is_worth_nothing_under_the_headline_shaping() {
 }
 
 /// The robot–ball term adds −λ·d_rb to the potential: a still decision then earns
-/// (1 − γ)·λ·d_rb on top of the headline's 0, and Φ is 0 after a terminal step as before.
+/// (1 − γ)·λ·d_rb on top of the headline's 0; with the term off it earns 0 as before.
 #[test]
 fn the_robot_ball_term_pays_its_discounted_potential_on_a_still_decision() {
     use igmn_rl::soccer::IgmnSoccer;
