@@ -9,8 +9,10 @@
 //! `HALFLIFE`, `EPSILON`, `N_STEP`, `GAMMA` (per second), `RECENCY` (the learning-rate
 //! floor), `TARGET=q` (Q-learning targets), `BALL` (the robot–ball shaping term per metre,
 //! `IgmnSoccer::ball_shaping`), `LEVELS` with `REFINE` (the search's grid per wheel and its
-//! refinement rounds). With `PER_SEED` set it prints each seed's last 50 episodes too; with
-//! `CHASER` set it runs the sonar chaser on the placements of the last 50 episodes instead.
+//! refinement rounds), `TAUGHT` (episodes the sonar chaser plays first while the agent learns,
+//! `IgmnSoccer::taught_episodes`). With `PER_SEED` set it prints each seed's last 50 episodes
+//! and its goals per 100 episodes too; with `CHASER` set it runs the sonar chaser on the
+//! placements of the last 50 episodes instead.
 
 use igmn_core::Novelty;
 use igmn_rl::experiments::on_two_threads;
@@ -47,6 +49,9 @@ fn main() {
     }
     if env("TARGET").as_deref() == Some("q") {
         s.target = igmn_rl::Target::QLearning;
+    }
+    if let Some(v) = num("TAUGHT") {
+        s.taught_episodes = v as usize;
     }
     if let Some(v) = num("BALL") {
         s.ball_shaping = v;
@@ -110,9 +115,18 @@ fn main() {
     if env("PER_SEED").is_some() {
         for (k, r) in seeds.iter().zip(&runs) {
             let m = Measures::of(&r.episodes[episodes - w..]);
+            // Goals per block of 100 episodes: when a run starts to score.
+            let blocks: Vec<String> = r
+                .episodes
+                .chunks(100)
+                .map(|c| c.iter().filter(|e| e.goal).count().to_string())
+                .collect();
             println!(
-                "seed {k}: last {w} {:.2} m, {} goals, {} units",
-                m.distance, m.goals, r.units_added
+                "seed {k}: last {w} {:.2} m, {} goals, {} units; goals per 100: {}",
+                m.distance,
+                m.goals,
+                r.units_added,
+                blocks.join(" ")
             );
         }
     }

@@ -315,6 +315,10 @@ pub struct IgmnSoccer {
     pub sonar: (f64, f64),
     /// Stop a run once more than this many units were added (`None`: never).
     pub unit_cap: Option<u64>,
+    /// The run's first this many episodes are played by the sonar chaser ([`SonarChaser`]),
+    /// with a uniformly random action instead at probability `epsilon`, and the agent learns
+    /// from them as from its own (a stated deviation: a teacher; 0 in every preset).
+    pub taught_episodes: usize,
 }
 
 impl Default for IgmnSoccer {
@@ -353,6 +357,7 @@ impl IgmnSoccer {
             q_delta: None,
             sonar: (0.1, 5.0),
             unit_cap: None,
+            taught_episodes: 0,
         };
         s.shaping = s.still_kappa();
         s
@@ -499,15 +504,29 @@ pub fn soccer_run(
     let mut out = Vec::with_capacity(episodes);
     let mut decisions = 0;
     let mut capped = false;
+    let mut teach_rng = Rng::new(seed ^ 0x7EAC_4E12);
     for ep in 0..episodes {
         if ep + 1 == episodes {
             task.trace = Some(Vec::new());
         }
-        let mut learner = crate::experiments::Capped {
-            agent: &mut agent,
-            cap: s.unit_cap,
+        let played = if ep < s.taught_episodes {
+            let mut learner = Taught {
+                agent: &mut agent,
+                cap: s.unit_cap,
+                teacher: SonarChaser::new(task.action_bounds()[0].1),
+                bounds: task.action_bounds(),
+                epsilon: s.epsilon,
+                rng: &mut teach_rng,
+            };
+            soccer_episode(&mut task, &mut learner, episode_seed(seed, ep))
+        } else {
+            let mut learner = crate::experiments::Capped {
+                agent: &mut agent,
+                cap: s.unit_cap,
+            };
+            soccer_episode(&mut task, &mut learner, episode_seed(seed, ep))
         };
-        let e = match soccer_episode(&mut task, &mut learner, episode_seed(seed, ep)) {
+        let e = match played {
             Ok(e) => e,
             Err(e) if crate::experiments::is_capped(&e) => {
                 capped = true;
@@ -530,6 +549,65 @@ pub fn soccer_run(
         wall_s: t0.elapsed().as_secs_f64(),
         capped,
     })
+}
+
+/// A learner whose actions come from a teacher (the sonar chaser, or a uniformly random action
+/// at probability `epsilon`) while `agent` learns every transition as its own (n-step SARSA
+/// bootstrapped on the teacher's next action).
+struct Taught<'a> {
+    agent: &'a mut IgmnAgent,
+    cap: Option<u64>,
+    teacher: SonarChaser,
+    bounds: Vec<(f64, f64)>,
+    epsilon: f64,
+    rng: &'a mut Rng,
+}
+
+impl Taught<'_> {
+    fn choose(&mut self, obs: &[f64]) -> Vec<f64> {
+        if self.rng.uniform() < self.epsilon {
+            self.bounds
+                .iter()
+                .map(|(l, h)| self.rng.range(*l, *h))
+                .collect()
+        } else {
+            self.teacher.command(obs)
+        }
+    }
+}
+
+impl Learner for Taught<'_> {
+    fn start(&mut self, obs: &[f64]) -> Result<Vec<f64>, RlError> {
+        self.agent.start_episode();
+        Ok(self.choose(obs))
+    }
+    fn observe(
+        &mut self,
+        obs: &[f64],
+        action: &[f64],
+        step: &Step,
+    ) -> Result<Option<Vec<f64>>, RlError> {
+        if self.cap.is_some_and(|c| self.agent.units_added() > c) {
+            return Err(RlError::Environment(crate::experiments::CAPPED.into()));
+        }
+        if step.terminal {
+            self.agent
+                .learn_step(obs, action, step.reward, crate::Next::Terminal, true)?;
+            return Ok(None);
+        }
+        let next = self.choose(&step.observation);
+        self.agent.learn_step(
+            obs,
+            action,
+            step.reward,
+            crate::Next::Continue {
+                state: &step.observation,
+                action: &next,
+            },
+            step.truncated,
+        )?;
+        Ok((!step.truncated).then_some(next))
+    }
 }
 
 /// Which baseline to run.

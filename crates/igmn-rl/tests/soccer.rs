@@ -152,3 +152,33 @@ fn the_soccer_target_setting_reaches_the_agent() {
         b.episodes.iter().map(|e| e.ret).collect::<Vec<_>>()
     );
 }
+
+/// `IgmnSoccer::taught_episodes`: the first episodes are the sonar chaser's (with ε = 0, the
+/// same endings as the chaser's baseline on the same placements; the baseline task has no
+/// shaping, so the returns differ), and the agent learns from them; every preset has none.
+#[test]
+fn taught_episodes_are_the_chasers_and_the_agent_learns_from_them() {
+    use igmn_rl::soccer::{Baseline, IgmnSoccer, baseline_run, soccer_run};
+    for s in [
+        IgmnSoccer::ours(),
+        IgmnSoccer::first_reading(),
+        IgmnSoccer::paper(igmn_core::IgmnConfig::paper(Vec::new()), 10),
+    ] {
+        assert_eq!(s.taught_episodes, 0);
+    }
+    let s = IgmnSoccer {
+        taught_episodes: 2,
+        epsilon: 0.0,
+        ..IgmnSoccer::ours()
+    };
+    let run = soccer_run(&s, 3, 2, &|| {}).unwrap();
+    let chaser = baseline_run(Baseline::Scripted, s.decision_steps, 3, 0..2).unwrap();
+    for (a, b) in run.episodes.iter().zip(&chaser) {
+        assert_eq!(
+            (a.final_distance_m, a.goal, a.out, a.length_s),
+            (b.final_distance_m, b.goal, b.out, b.length_s)
+        );
+    }
+    assert!(run.units_added > 0);
+    assert!(run.decisions > 0);
+}

@@ -285,12 +285,20 @@ pub fn run(names: &[String], quick: bool, out: Option<PathBuf>) -> Result<(), St
         let secs = t0.elapsed().as_secs_f64();
         match outcome {
             Ok(()) => {
+                // The machine's speed just after this experiment (its state changes within
+                // a run: a slow spell can last minutes).
+                let (one, _) = calibrate(1)?;
+                let (two, _) = calibrate(2)?;
                 timings.insert(
                     e.name.to_string(),
                     serde_json::json!({
                         "wall_s": (secs * 10.0).round() / 10.0,
                         "quick": quick,
                         "in_results_json": measured,
+                        "calibration_after": {
+                            "us_per_vector": one,
+                            "two_threads_us_per_vector": two,
+                        },
                     }),
                 );
                 summary.push(format!("  {:<11} ok      {secs:>7.1} s", e.name));
@@ -759,16 +767,32 @@ fn beyond(dir: &Path) -> String {
     }
 }
 
-/// A fixed single-thread workload, timed after each run: this machine's speed varies by up to
-/// 1.7× from one day to the next on unchanged code, so two runs' wall times compare only
-/// relative to it. Learning the same 20,000 vectors (D = 11, 200 clusters, a deterministic
-/// stream) into a new network, µs per vector, the best of 5.
+/// A fixed workload, timed after each experiment and at the end of the run: this machine's
+/// speed varies by up to 1.7× from one day to the next on unchanged code, so two runs' wall
+/// times compare only relative to it. Learning the same 20,000 vectors (D = 11, 200 clusters,
+/// a deterministic stream) into a new network, µs per vector, the best of 5 — on one thread,
+/// and on both threads at once (each its own copy; the slower thread's time), since the
+/// experiments run on two threads and a slow second core shows only there.
 fn calibration() -> Result<serde_json::Value, String> {
+    let (one, units) = calibrate(1)?;
+    let (two, _) = calibrate(2)?;
+    Ok(serde_json::json!({
+        "what": format!(
+            "learning 20000 fixed vectors of D = 11 (200 clusters) into a new network (δ 0.03, χ² β 0.1; \
+             {units} components at the end), best of 5: on one thread, and on two threads at once \
+             (one copy each, the slower's time)"
+        ),
+        "us_per_vector": one,
+        "two_threads_us_per_vector": two,
+    }))
+}
+
+/// The calibration workload on `threads` threads at once: (µs per vector of the slowest
+/// thread, best of 5; components at the end).
+fn calibrate(threads: usize) -> Result<(f64, usize), String> {
     use igmn_core::{Igmn, IgmnConfig, Novelty, Parallelism, Region};
     const N: usize = 20_000;
-    let mut best = f64::INFINITY;
-    let mut units = 0;
-    for _ in 0..5 {
+    let one = || -> Result<(f64, usize), String> {
         let cfg = IgmnConfig::classic(vec![Region::uniform("x", 11, 0.0, 1.0)])
             .delta(0.03)
             .novelty(Novelty::ChiSquare { beta: 0.1 })
@@ -791,16 +815,30 @@ fn calibration() -> Result<serde_json::Value, String> {
                 .collect();
             net.learn(&z).map_err(|e| e.to_string())?;
         }
-        best = best.min(t0.elapsed().as_secs_f64() * 1e6 / N as f64);
-        units = net.len();
+        Ok((t0.elapsed().as_secs_f64() * 1e6 / N as f64, net.len()))
+    };
+    let mut best = f64::INFINITY;
+    let mut units = 0;
+    for _ in 0..5 {
+        let runs: Vec<Result<(f64, usize), String>> = std::thread::scope(|sc| {
+            let handles: Vec<_> = (0..threads).map(|_| sc.spawn(one)).collect();
+            handles
+                .into_iter()
+                .map(|h| {
+                    h.join()
+                        .unwrap_or_else(|_| Err("a calibration thread panicked".into()))
+                })
+                .collect()
+        });
+        let mut slowest = 0.0f64;
+        for r in runs {
+            let (t, u) = r?;
+            slowest = slowest.max(t);
+            units = u;
+        }
+        best = best.min(slowest);
     }
-    Ok(serde_json::json!({
-        "what": format!(
-            "learning {N} fixed vectors of D = 11 (200 clusters) into a new network (δ 0.03, χ² β 0.1; {units} \
-             components at the end), one thread, best of 5"
-        ),
-        "us_per_vector": (best * 100.0).round() / 100.0,
-    }))
+    Ok(((best * 100.0).round() / 100.0, units))
 }
 
 /// The outcome's line on the run itself: full or quick, and its wall time.
@@ -821,13 +859,19 @@ fn run_line(dir: &Path) -> String {
         .values()
         .filter_map(|e| e.get("wall_s").and_then(|w| w.as_f64()))
         .sum();
+    let two = t
+        .pointer("/calibration/two_threads_us_per_vector")
+        .and_then(|c| c.as_f64())
+        .map(|c| format!(", {c:.2} on both threads at once"))
+        .unwrap_or_default();
     let calibration = t
         .pointer("/calibration/us_per_vector")
         .and_then(|c| c.as_f64())
         .map(|c| {
             format!(
-                "; the machine's speed that day: {c:.2} µs per vector on the fixed calibration \
-                 workload (`timings.json`; wall times of two runs compare only relative to it)"
+                "; the machine's speed at its end: {c:.2} µs per vector on the fixed calibration \
+                 workload on one thread{two} (`timings.json`, which also times it after each \
+                 experiment; wall times of two runs compare only relative to it)"
             )
         })
         .unwrap_or_default();
