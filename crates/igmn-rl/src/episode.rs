@@ -31,12 +31,27 @@ impl Learner for IgmnAgent {
         action: &[f64],
         step: &Step,
     ) -> Result<Option<Vec<f64>>, RlError> {
+        self.observe_then(obs, action, step, |agent, next_obs| agent.act(next_obs))
+    }
+}
+
+impl IgmnAgent {
+    /// [`Learner::observe`] with the next action from `choose` (given the agent and the next
+    /// observation; called only when the episode goes on): the agent's own choice, or a
+    /// teacher's whose transitions the agent learns as its own.
+    pub(crate) fn observe_then(
+        &mut self,
+        obs: &[f64],
+        action: &[f64],
+        step: &Step,
+        choose: impl FnOnce(&mut Self, &[f64]) -> Result<Vec<f64>, RlError>,
+    ) -> Result<Option<Vec<f64>>, RlError> {
         if self.config().n_step > 1 {
             if step.terminal {
                 self.learn_step(obs, action, step.reward, Next::Terminal, true)?;
                 return Ok(None);
             }
-            let next = self.act(&step.observation)?;
+            let next = choose(self, &step.observation)?;
             self.learn_step(
                 obs,
                 action,
@@ -53,7 +68,7 @@ impl Learner for IgmnAgent {
             self.learn(obs, action, step.reward, Next::Terminal)?;
             return Ok(None);
         }
-        let next = self.act(&step.observation)?;
+        let next = choose(self, &step.observation)?;
         self.learn(
             obs,
             action,

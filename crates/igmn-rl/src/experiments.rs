@@ -293,11 +293,17 @@ impl crate::Learner for Capped<'_> {
         action: &[f64],
         step: &Step,
     ) -> Result<Option<Vec<f64>>, RlError> {
-        if self.cap.is_some_and(|c| self.agent.units_added() > c) {
-            return Err(RlError::Environment(CAPPED.into()));
-        }
+        check_cap(self.agent, self.cap)?;
         self.agent.observe(obs, action, step)
     }
+}
+
+/// The error [`Capped`] stops a run with once `agent` added more than `cap` units.
+pub(crate) fn check_cap(agent: &IgmnAgent, cap: Option<u64>) -> Result<(), RlError> {
+    if cap.is_some_and(|c| agent.units_added() > c) {
+        return Err(RlError::Environment(CAPPED.into()));
+    }
+    Ok(())
 }
 
 /// Whether an episode's error is the unit cap.

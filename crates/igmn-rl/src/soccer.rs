@@ -552,8 +552,8 @@ pub fn soccer_run(
 }
 
 /// A learner whose actions come from a teacher (the sonar chaser, or a uniformly random action
-/// at probability `epsilon`) while `agent` learns every transition as its own (n-step SARSA
-/// bootstrapped on the teacher's next action).
+/// at probability `epsilon`) while `agent` learns every transition as its own (SARSA
+/// bootstrapped on the teacher's next action, n-step as the agent is configured).
 struct Taught<'a> {
     agent: &'a mut IgmnAgent,
     cap: Option<u64>,
@@ -563,23 +563,16 @@ struct Taught<'a> {
     rng: &'a mut Rng,
 }
 
-impl Taught<'_> {
-    fn choose(&mut self, obs: &[f64]) -> Vec<f64> {
-        if self.rng.uniform() < self.epsilon {
-            self.bounds
-                .iter()
-                .map(|(l, h)| self.rng.range(*l, *h))
-                .collect()
-        } else {
-            self.teacher.command(obs)
-        }
-    }
-}
-
 impl Learner for Taught<'_> {
     fn start(&mut self, obs: &[f64]) -> Result<Vec<f64>, RlError> {
         self.agent.start_episode();
-        Ok(self.choose(obs))
+        Ok(teach(
+            &self.teacher,
+            &self.bounds,
+            self.epsilon,
+            self.rng,
+            obs,
+        ))
     }
     fn observe(
         &mut self,
@@ -587,26 +580,34 @@ impl Learner for Taught<'_> {
         action: &[f64],
         step: &Step,
     ) -> Result<Option<Vec<f64>>, RlError> {
-        if self.cap.is_some_and(|c| self.agent.units_added() > c) {
-            return Err(RlError::Environment(crate::experiments::CAPPED.into()));
-        }
-        if step.terminal {
-            self.agent
-                .learn_step(obs, action, step.reward, crate::Next::Terminal, true)?;
-            return Ok(None);
-        }
-        let next = self.choose(&step.observation);
-        self.agent.learn_step(
-            obs,
-            action,
-            step.reward,
-            crate::Next::Continue {
-                state: &step.observation,
-                action: &next,
-            },
-            step.truncated,
-        )?;
-        Ok((!step.truncated).then_some(next))
+        crate::experiments::check_cap(self.agent, self.cap)?;
+        let Taught {
+            agent,
+            teacher,
+            bounds,
+            epsilon,
+            rng,
+            ..
+        } = self;
+        agent.observe_then(obs, action, step, |_, next_obs| {
+            Ok(teach(teacher, bounds, *epsilon, rng, next_obs))
+        })
+    }
+}
+
+/// The teacher's action at `obs`: uniformly random in `bounds` at probability `epsilon`, the
+/// chaser's otherwise.
+fn teach(
+    teacher: &SonarChaser,
+    bounds: &[(f64, f64)],
+    epsilon: f64,
+    rng: &mut Rng,
+    obs: &[f64],
+) -> Vec<f64> {
+    if rng.uniform() < epsilon {
+        bounds.iter().map(|(l, h)| rng.range(*l, *h)).collect()
+    } else {
+        teacher.command(obs)
     }
 }
 
