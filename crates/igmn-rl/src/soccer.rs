@@ -316,8 +316,9 @@ pub struct IgmnSoccer {
     /// Stop a run once more than this many units were added (`None`: never).
     pub unit_cap: Option<u64>,
     /// The run's first this many episodes are played by the sonar chaser ([`SonarChaser`]),
-    /// with a uniformly random action instead at probability `epsilon`, and the agent learns
-    /// from them as from its own (a stated deviation: a teacher; 0 in every preset).
+    /// with a uniformly random action instead at probability `epsilon` (constant), and the
+    /// agent learns from them as from its own (a stated deviation: a teacher; 0 in every
+    /// preset). They count in the exploration's half-life like the agent's own episodes.
     pub taught_episodes: usize,
 }
 

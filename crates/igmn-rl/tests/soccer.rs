@@ -155,7 +155,9 @@ fn the_soccer_target_setting_reaches_the_agent() {
 
 /// `IgmnSoccer::taught_episodes`: the first episodes are the sonar chaser's (with ε = 0, the
 /// same endings as the chaser's baseline on the same placements; the baseline task has no
-/// shaping, so the returns differ), and the agent learns from them; every preset has none.
+/// shaping, so the returns differ), the agent learns from them, and then it plays itself (the
+/// third episode's ending is not the chaser's on that placement); every preset has none. With
+/// ε > 0 a taught run is still bit-identical for a seed.
 #[test]
 fn taught_episodes_are_the_chasers_and_the_agent_learns_from_them() {
     use igmn_rl::soccer::{Baseline, IgmnSoccer, baseline_run, soccer_run};
@@ -171,14 +173,27 @@ fn taught_episodes_are_the_chasers_and_the_agent_learns_from_them() {
         epsilon: 0.0,
         ..IgmnSoccer::ours()
     };
-    let run = soccer_run(&s, 3, 2, &|| {}).unwrap();
-    let chaser = baseline_run(Baseline::Scripted, s.decision_steps, 3, 0..2).unwrap();
-    for (a, b) in run.episodes.iter().zip(&chaser) {
-        assert_eq!(
-            (a.final_distance_m, a.goal, a.out, a.length_s),
-            (b.final_distance_m, b.goal, b.out, b.length_s)
-        );
+    let run = soccer_run(&s, 3, 3, &|| {}).unwrap();
+    let chaser = baseline_run(Baseline::Scripted, s.decision_steps, 3, 0..3).unwrap();
+    assert_eq!(run.episodes.len(), 3);
+    let ending =
+        |e: &igmn_rl::soccer::SoccerEpisode| (e.final_distance_m, e.goal, e.out, e.length_s);
+    for (a, b) in run.episodes[..2].iter().zip(&chaser[..2]) {
+        assert_eq!(ending(a), ending(b));
     }
+    assert_ne!(ending(&run.episodes[2]), ending(&chaser[2]));
     assert!(run.units_added > 0);
-    assert!(run.decisions > 0);
+    let noisy = IgmnSoccer {
+        taught_episodes: 2,
+        ..IgmnSoccer::ours()
+    };
+    let (a, b) = (
+        soccer_run(&noisy, 3, 2, &|| {}).unwrap(),
+        soccer_run(&noisy, 3, 2, &|| {}).unwrap(),
+    );
+    assert_eq!(a.episodes, b.episodes);
+    assert_ne!(
+        a.episodes.iter().map(ending).collect::<Vec<_>>(),
+        chaser[..2].iter().map(ending).collect::<Vec<_>>()
+    );
 }

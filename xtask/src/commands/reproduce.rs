@@ -286,9 +286,13 @@ pub fn run(names: &[String], quick: bool, out: Option<PathBuf>) -> Result<(), St
         match outcome {
             Ok(()) => {
                 // The machine's speed just after this experiment (its state changes within
-                // a run: a slow spell can last minutes).
-                let (one, _) = calibrate(1)?;
-                let (two, _) = calibrate(2)?;
+                // a run: a slow spell can last minutes). Not counted in its wall time; a
+                // failed calibration is recorded, and the other experiments still run.
+                let speed = |threads| match calibrate(threads) {
+                    Ok((us, _)) => serde_json::json!(us),
+                    Err(err) => serde_json::json!(format!("calibration failed: {err}")),
+                };
+                let (one, two) = (speed(1), speed(2));
                 timings.insert(
                     e.name.to_string(),
                     serde_json::json!({
@@ -323,7 +327,8 @@ pub fn run(names: &[String], quick: bool, out: Option<PathBuf>) -> Result<(), St
             o.insert("share".into(), ((share * 1000.0).round() / 1000.0).into());
         }
     }
-    timings.insert("calibration".into(), calibration()?);
+    let end = calibration().unwrap_or_else(|err| serde_json::json!({ "error": err }));
+    timings.insert("calibration".into(), end);
     write(
         &timings_path,
         &format!(
