@@ -12,7 +12,9 @@
 //! refinement rounds), `TAUGHT` (episodes the sonar chaser plays first while the agent learns,
 //! `IgmnSoccer::taught_episodes`). With `PER_SEED` set it prints each seed's last 50 episodes
 //! and its goals per 100 episodes too; with `CHASER` set it runs the sonar chaser on the
-//! placements of the last 50 episodes instead.
+//! placements of the last 50 episodes instead. `PLACEMENTS=p` gives every run the ball
+//! placements of run p (each exploring with its own seed), `EXPLORE=x` every run the
+//! exploration seed x (each with its own placements): which of the two makes a run learn.
 
 use igmn_core::Novelty;
 use igmn_rl::experiments::on_two_threads;
@@ -104,8 +106,20 @@ fn main() {
         );
         return;
     }
+    // `PLACEMENTS=p`: every run places the balls as run p does and explores with its own seed;
+    // `EXPLORE=x`: every run explores with seed x and places the balls as its own seed does.
+    let (placements, explore) = (num("PLACEMENTS"), num("EXPLORE"));
     let runs = on_two_threads(&seeds, |k| {
-        soccer_run(&s, k, episodes, &|| {}).expect("a run")
+        let mut s = s.clone();
+        let mut run_seed = k;
+        if let Some(p) = placements {
+            s.exploration_seed = Some(k);
+            run_seed = p as u64;
+        }
+        if let Some(x) = explore {
+            s.exploration_seed = Some(x as u64);
+        }
+        soccer_run(&s, run_seed, episodes, &|| {}).expect("a run")
     });
     let w = 50.min(episodes);
     let over = |a: usize, b: usize| {

@@ -320,6 +320,9 @@ pub struct IgmnSoccer {
     /// agent learns from them as from its own (a stated deviation: a teacher; 0 in every
     /// preset). They count in the exploration's half-life like the agent's own episodes.
     pub taught_episodes: usize,
+    /// The seed of the agent's exploration (`None`, every preset: the run's seed, which also
+    /// places the balls); a probe sets it to tell the two apart.
+    pub exploration_seed: Option<u64>,
 }
 
 impl Default for IgmnSoccer {
@@ -359,6 +362,7 @@ impl IgmnSoccer {
             sonar: (0.1, 5.0),
             unit_cap: None,
             taught_episodes: 0,
+            exploration_seed: None,
         };
         s.shaping = s.still_kappa();
         s
@@ -501,7 +505,7 @@ pub fn soccer_run(
 ) -> Result<SoccerRun, RlError> {
     let t0 = Instant::now();
     let mut task = s.task();
-    let mut agent = s.agent(&task, seed)?;
+    let mut agent = s.agent(&task, s.exploration_seed.unwrap_or(seed))?;
     let mut out = Vec::with_capacity(episodes);
     let mut decisions = 0;
     let mut capped = false;

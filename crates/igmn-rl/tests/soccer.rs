@@ -197,3 +197,35 @@ fn taught_episodes_are_the_chasers_and_the_agent_learns_from_them() {
         chaser[..2].iter().map(ending).collect::<Vec<_>>()
     );
 }
+
+/// `IgmnSoccer::exploration_seed` separates the agent's exploration from the ball placements:
+/// the run's own seed given explicitly is the default run bit for bit; another seed places the
+/// ball in the same spot (the trace's first row) but explores differently; every preset leaves
+/// it unset.
+#[test]
+fn the_exploration_seed_changes_the_exploration_not_the_placements() {
+    use igmn_rl::soccer::{IgmnSoccer, soccer_run};
+    for s in [
+        IgmnSoccer::ours(),
+        IgmnSoccer::first_reading(),
+        IgmnSoccer::paper(igmn_core::IgmnConfig::paper(Vec::new()), 10),
+    ] {
+        assert_eq!(s.exploration_seed, None);
+    }
+    let with = |x: Option<u64>| {
+        let s = IgmnSoccer {
+            exploration_seed: x,
+            ..IgmnSoccer::ours()
+        };
+        soccer_run(&s, 3, 1, &|| {}).unwrap()
+    };
+    let (own, same, other) = (with(None), with(Some(3)), with(Some(5)));
+    // Everything but the wall time.
+    assert_eq!(own.episodes, same.episodes);
+    assert_eq!(
+        (own.units_added, own.decisions, &own.last_trace),
+        (same.units_added, same.decisions, &same.last_trace)
+    );
+    assert_eq!(own.last_trace[0], other.last_trace[0]);
+    assert_ne!(own.last_trace, other.last_trace);
+}
