@@ -515,11 +515,12 @@ pub fn soccer_run(
             task.trace = Some(Vec::new());
         }
         let played = if ep < s.taught_episodes {
+            let bounds = task.action_bounds();
             let mut learner = Taught {
                 agent: &mut agent,
                 cap: s.unit_cap,
-                teacher: SonarChaser::new(task.action_bounds()[0].1),
-                bounds: task.action_bounds(),
+                teacher: SonarChaser::new(bounds[0].1),
+                bounds,
                 epsilon: s.epsilon,
                 rng: &mut teach_rng,
             };

@@ -35,6 +35,16 @@ fn the_measures_follow_the_outcome_and_the_baselines_are_deterministic() {
     eprintln!("sonar chaser: {goals} goals in 6 episodes");
 }
 
+/// Every soccer preset: ours, our first agent, the paper's.
+fn presets() -> [igmn_rl::soccer::IgmnSoccer; 3] {
+    use igmn_rl::soccer::IgmnSoccer;
+    [
+        IgmnSoccer::ours(),
+        IgmnSoccer::first_reading(),
+        IgmnSoccer::paper(igmn_core::IgmnConfig::paper(Vec::new()), 10),
+    ]
+}
+
 /// The learning run the experiment uses, short enough for CI (debug build). Its agent does not
 /// score within a CI budget (docs/rl.md, "Robot soccer"), so this checks weaker, honest
 /// signals: a run is bit-identical for a seed, the tamed novelty test adds far fewer units
@@ -133,11 +143,7 @@ fn the_robot_ball_term_pays_its_discounted_potential_on_a_still_decision() {
 fn the_soccer_target_setting_reaches_the_agent() {
     use igmn_rl::Target;
     use igmn_rl::soccer::{IgmnSoccer, soccer_run};
-    for s in [
-        IgmnSoccer::ours(),
-        IgmnSoccer::first_reading(),
-        IgmnSoccer::paper(igmn_core::IgmnConfig::paper(Vec::new()), 10),
-    ] {
+    for s in presets() {
         assert_eq!(s.target, Target::Sarsa);
     }
     let sarsa = IgmnSoccer::ours();
@@ -161,11 +167,7 @@ fn the_soccer_target_setting_reaches_the_agent() {
 #[test]
 fn taught_episodes_are_the_chasers_and_the_agent_learns_from_them() {
     use igmn_rl::soccer::{Baseline, IgmnSoccer, baseline_run, soccer_run};
-    for s in [
-        IgmnSoccer::ours(),
-        IgmnSoccer::first_reading(),
-        IgmnSoccer::paper(igmn_core::IgmnConfig::paper(Vec::new()), 10),
-    ] {
+    for s in presets() {
         assert_eq!(s.taught_episodes, 0);
     }
     let s = IgmnSoccer {
@@ -205,11 +207,7 @@ fn taught_episodes_are_the_chasers_and_the_agent_learns_from_them() {
 #[test]
 fn the_exploration_seed_changes_the_exploration_not_the_placements() {
     use igmn_rl::soccer::{IgmnSoccer, soccer_run};
-    for s in [
-        IgmnSoccer::ours(),
-        IgmnSoccer::first_reading(),
-        IgmnSoccer::paper(igmn_core::IgmnConfig::paper(Vec::new()), 10),
-    ] {
+    for s in presets() {
         assert_eq!(s.exploration_seed, None);
     }
     let with = |x: Option<u64>| {
