@@ -41,6 +41,11 @@ pub struct SoccerTask {
     pub ball_shaping: f64,
     /// The discount per decision the shaping uses (the learner's γ).
     pub shaping_gamma: f64,
+    /// When set, the observation gains a ninth value after the sonars: the bearing of the
+    /// goal's centre from the robot's heading (rad, in (−π, π], positive to the left), computed
+    /// from the robot's pose — what dead reckoning from the known start gives, exact in our
+    /// kinematic simulator (a stated deviation: the paper's agent sees the sonars only).
+    pub goal_bearing: bool,
     phi: f64,
 }
 
@@ -54,8 +59,31 @@ impl SoccerTask {
             shaping: 0.0,
             ball_shaping: 0.0,
             shaping_gamma: 1.0,
+            goal_bearing: false,
             phi: 0.0,
         }
+    }
+
+    /// The bearing of the goal's centre from the robot's heading (rad, in (−π, π]).
+    pub fn bearing(&self) -> f64 {
+        let p = self.game.robot.pose;
+        let g = self.game.goal_centre();
+        let b = (g.y - p.y).atan2(g.x - p.x) - p.theta;
+        // Wrapped into (−π, π].
+        let w = b - std::f64::consts::TAU * (b / std::f64::consts::TAU).round();
+        if w <= -std::f64::consts::PI {
+            w + std::f64::consts::TAU
+        } else {
+            w
+        }
+    }
+
+    /// The sonars, then the goal's bearing when [`SoccerTask::goal_bearing`] is set.
+    fn observation(&mut self, mut sonars: Vec<f64>) -> Vec<f64> {
+        if self.goal_bearing {
+            sonars.push(self.bearing());
+        }
+        sonars
     }
 
     /// Whether either shaping term is on.
@@ -83,7 +111,7 @@ impl SoccerTask {
 
 impl Environment for SoccerTask {
     fn observation_dim(&self) -> usize {
-        self.game.observation_dim()
+        self.game.observation_dim() + usize::from(self.goal_bearing)
     }
     fn action_dim(&self) -> usize {
         2
@@ -98,7 +126,7 @@ impl Environment for SoccerTask {
         }
         self.record();
         self.phi = self.potential();
-        obs
+        self.observation(obs)
     }
     fn step(&mut self, action: &[f64]) -> Result<Step, RlError> {
         // The sonars are read once per decision, after its last control step.
@@ -124,8 +152,9 @@ impl Environment for SoccerTask {
             reward += self.shaping_gamma * next - self.phi;
             self.phi = next;
         }
+        let sonars = self.game.observe();
         Ok(Step {
-            observation: self.game.observe(),
+            observation: self.observation(sonars),
             reward,
             terminal: matches!(outcome, Outcome::Goal | Outcome::Out),
             truncated: outcome == Outcome::Timeout,
@@ -323,6 +352,9 @@ pub struct IgmnSoccer {
     /// The seed of the agent's exploration (`None`, every preset: the run's seed, which also
     /// places the balls); a probe sets it to tell the two apart.
     pub exploration_seed: Option<u64>,
+    /// The agent also sees the goal's bearing ([`SoccerTask::goal_bearing`], domain ±π; a
+    /// stated deviation; off in every preset).
+    pub goal_bearing: bool,
 }
 
 impl Default for IgmnSoccer {
@@ -363,6 +395,7 @@ impl IgmnSoccer {
             unit_cap: None,
             taught_episodes: 0,
             exploration_seed: None,
+            goal_bearing: false,
         };
         s.shaping = s.still_kappa();
         s
@@ -435,6 +468,7 @@ impl IgmnSoccer {
         t.shaping = self.shaping;
         t.ball_shaping = self.ball_shaping;
         t.shaping_gamma = self.gamma();
+        t.goal_bearing = self.goal_bearing;
         t
     }
 
@@ -442,15 +476,14 @@ impl IgmnSoccer {
     pub fn agent(&self, task: &SoccerTask, seed: u64) -> Result<IgmnAgent, RlError> {
         let bounds = task.action_bounds();
         let v = bounds[0].1;
-        let mut cfg = AgentConfig::new(
-            vec![self.sonar; task.observation_dim()],
-            bounds,
-            self.q,
-            self.gamma(),
-        )
-        .target(self.target)
-        .network(self.network.clone())
-        .seed(seed);
+        let mut domains = vec![self.sonar; task.game.observation_dim()];
+        if task.goal_bearing {
+            domains.push((-std::f64::consts::PI, std::f64::consts::PI));
+        }
+        let mut cfg = AgentConfig::new(domains, bounds, self.q, self.gamma())
+            .target(self.target)
+            .network(self.network.clone())
+            .seed(seed);
         cfg.n_step = self.n_step;
         cfg.q_delta = self.q_delta;
         cfg.exploration_halflife = self.exploration_halflife;

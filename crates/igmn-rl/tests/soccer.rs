@@ -227,3 +227,42 @@ fn the_exploration_seed_changes_the_exploration_not_the_placements() {
     assert_eq!(own.last_trace[0], other.last_trace[0]);
     assert_ne!(own.last_trace, other.last_trace);
 }
+
+#[test]
+fn the_goal_bearing_follows_the_robots_pose_and_reaches_the_agent() {
+    use igmn_rl::soccer::IgmnSoccer;
+    use std::f64::consts::{FRAC_PI_2, PI};
+    let mut task = SoccerTask::new(10);
+    let plain = task.observation_dim();
+    task.goal_bearing = true;
+    assert_eq!(task.observation_dim(), plain + 1);
+    let obs = task.reset(4);
+    assert_eq!(obs.len(), plain + 1);
+    // The robot starts on the goal's axis facing it.
+    assert!(obs[plain].abs() < 1e-12, "{}", obs[plain]);
+    // Facing +y, the goal is on its right; facing away, behind it (+π, not −π).
+    task.game.robot.pose.theta = FRAC_PI_2;
+    assert!((task.bearing() + FRAC_PI_2).abs() < 1e-12);
+    task.game.robot.pose.theta = PI;
+    assert!((task.bearing() - PI).abs() < 1e-12);
+    // Above the goal's axis, facing it along x: the goal is to the right, atan(y / dx).
+    task.game.robot.pose = igmn_sim::Pose {
+        x: 5.0,
+        y: 4.0,
+        theta: 0.0,
+    };
+    assert!((task.bearing() + (4.0f64 / 4.0).atan()).abs() < 1e-12);
+    // The step's observation carries it too, and the agent's state region has its value.
+    let step = task.step(&[0.0, 0.0]).unwrap();
+    assert_eq!(step.observation.len(), plain + 1);
+    assert!((step.observation[plain] - task.bearing()).abs() < 1e-12);
+    let s = IgmnSoccer {
+        goal_bearing: true,
+        ..IgmnSoccer::ours()
+    };
+    let t = s.task();
+    assert!(t.goal_bearing);
+    let agent = s.agent(&t, 0).unwrap();
+    assert_eq!(agent.network().dim(), plain + 1 + 2 + 1);
+    assert!(!IgmnSoccer::ours().goal_bearing);
+}
