@@ -10,8 +10,8 @@
 //! floor), `TARGET=q` (Q-learning targets), `BALL` (the robot–ball shaping term per metre,
 //! `IgmnSoccer::ball_shaping`), `LEVELS` with `REFINE` (the search's grid per wheel and its
 //! refinement rounds), `TAUGHT` (episodes the sonar chaser plays first while the agent learns,
-//! `IgmnSoccer::taught_episodes`), `BEARING` (the agent also sees the goal's bearing,
-//! `IgmnSoccer::goal_bearing`). With `PER_SEED` set it prints each seed's last 50 episodes
+//! `IgmnSoccer::taught_episodes`), `BEARING=0` (the agent sees the sonars only, not the goal's
+//! bearing, `IgmnSoccer::goal_bearing`; `BEARING=odometry`: the bearing from dead reckoning). With `PER_SEED` set it prints each seed's last 50 episodes
 //! and its goals per 100 episodes too; with `CHASER` set it runs the sonar chaser on the
 //! placements of the last 50 episodes instead. `PLACEMENTS=p` gives every run the ball
 //! placements of run p (each exploring with its own seed), `EXPLORE=x` every run the
@@ -80,8 +80,10 @@ fn main() {
     if let Some(v) = num("EPSILON") {
         s.epsilon = v;
     }
-    if env("BEARING").is_some() {
-        s.goal_bearing = true;
+    match env("BEARING").as_deref() {
+        Some("0") => s.goal_bearing = None,
+        Some("odometry") => s.goal_bearing = Some(igmn_rl::soccer::GoalBearing::DeadReckoned),
+        _ => {}
     }
     if let Some(v) = num("N_STEP") {
         s.n_step = v as usize;

@@ -41,11 +41,11 @@ pub struct SoccerTask {
     pub ball_shaping: f64,
     /// The discount per decision the shaping uses (the learner's γ).
     pub shaping_gamma: f64,
-    /// When set, the observation gains a ninth value after the sonars: the bearing of the
-    /// goal's centre from the robot's heading (rad, in (−π, π], positive to the left), computed
-    /// from the robot's pose — what dead reckoning from the known start gives, exact in our
-    /// kinematic simulator (a stated deviation: the paper's agent sees the sonars only).
-    pub goal_bearing: bool,
+    /// When `Some`, the observation gains a ninth value after the sonars: the bearing of the
+    /// goal's centre from the robot's heading (rad, in (−π, π], positive to the left), as
+    /// [`GoalBearing`] says where it comes from. A stated deviation: the paper's agent sees the
+    /// sonars only.
+    pub goal_bearing: Option<GoalBearing>,
     phi: f64,
 }
 
@@ -59,14 +59,18 @@ impl SoccerTask {
             shaping: 0.0,
             ball_shaping: 0.0,
             shaping_gamma: 1.0,
-            goal_bearing: false,
+            goal_bearing: None,
             phi: 0.0,
         }
     }
 
-    /// The bearing of the goal's centre from the robot's heading (rad, in (−π, π]).
-    pub fn bearing(&self) -> f64 {
-        let p = self.game.robot.pose;
+    /// The bearing of the goal's centre from the robot's heading (rad, in (−π, π]), from the
+    /// pose `source` names.
+    pub fn bearing(&self, source: GoalBearing) -> f64 {
+        let p = match source {
+            GoalBearing::Seen => self.game.robot.pose,
+            GoalBearing::DeadReckoned => self.game.robot.odom,
+        };
         let g = self.game.goal_centre();
         let b = (g.y - p.y).atan2(g.x - p.x) - p.theta;
         // Wrapped into (−π, π].
@@ -80,8 +84,8 @@ impl SoccerTask {
 
     /// The sonars, then the goal's bearing when [`SoccerTask::goal_bearing`] is set.
     fn observation(&mut self, mut sonars: Vec<f64>) -> Vec<f64> {
-        if self.goal_bearing {
-            sonars.push(self.bearing());
+        if let Some(source) = self.goal_bearing {
+            sonars.push(self.bearing(source));
         }
         sonars
     }
@@ -111,7 +115,7 @@ impl SoccerTask {
 
 impl Environment for SoccerTask {
     fn observation_dim(&self) -> usize {
-        self.game.observation_dim() + usize::from(self.goal_bearing)
+        self.game.observation_dim() + usize::from(self.goal_bearing.is_some())
     }
     fn action_dim(&self) -> usize {
         2
@@ -160,6 +164,18 @@ impl Environment for SoccerTask {
             truncated: outcome == Outcome::Timeout,
         })
     }
+}
+
+/// Where the goal's bearing of [`SoccerTask::goal_bearing`] comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GoalBearing {
+    /// The robot's true pose: what a camera that sees the goal (a landmark of known place, as
+    /// in robot soccer) gives, noise-free here.
+    Seen,
+    /// The robot's odometric pose: dead reckoning from the known start, with the Pioneer's
+    /// odometry errors of igmn-sim (per-step slip, heading walk, unequal wheels, and wheels that
+    /// keep turning against a wall or the ball).
+    DeadReckoned,
 }
 
 /// The paper's measures of one episode.
@@ -353,8 +369,8 @@ pub struct IgmnSoccer {
     /// places the balls); a probe sets it to tell the two apart.
     pub exploration_seed: Option<u64>,
     /// The agent also sees the goal's bearing ([`SoccerTask::goal_bearing`], domain ±π; a
-    /// stated deviation; off in every preset).
-    pub goal_bearing: bool,
+    /// stated deviation: seen in [`IgmnSoccer::ours`], off in the paper's agent and our first).
+    pub goal_bearing: Option<GoalBearing>,
 }
 
 impl Default for IgmnSoccer {
@@ -368,7 +384,8 @@ impl IgmnSoccer {
     /// of 3 per wheel and two refinements), ε-greedy 0.3 halving every 100
     /// episodes, 10-step SARSA returns — deciding every 0.5 s with γ = 0.9 per second, with
     /// potential-based shaping whose potential is the value of standing still
-    /// ([`IgmnSoccer::still_kappa`]: κ = 9.74 s). Its network uses the χ² test (β = 0.01) with
+    /// ([`IgmnSoccer::still_kappa`]: κ = 9.74 s), seeing the goal's bearing beside the sonars
+    /// ([`GoalBearing::Seen`]). Its network uses the χ² test (β = 0.01) with
     /// δ = 0.2: with the preset's Q error over the 8 sonars it added 3,187 units in 20
     /// episodes (measured), and a decision then costs 13 ms.
     pub fn ours() -> Self {
@@ -395,7 +412,7 @@ impl IgmnSoccer {
             unit_cap: None,
             taught_episodes: 0,
             exploration_seed: None,
-            goal_bearing: false,
+            goal_bearing: Some(GoalBearing::Seen),
         };
         s.shaping = s.still_kappa();
         s
@@ -427,6 +444,7 @@ impl IgmnSoccer {
             exploration_halflife: None,
             n_step: 1,
             shaping: 0.0,
+            goal_bearing: None,
             ..IgmnSoccer::ours()
         }
     }
@@ -453,6 +471,7 @@ impl IgmnSoccer {
             exploration_halflife: None,
             n_step: 1,
             shaping: 0.0,
+            goal_bearing: None,
             ..IgmnSoccer::ours()
         }
     }
@@ -477,7 +496,7 @@ impl IgmnSoccer {
         let bounds = task.action_bounds();
         let v = bounds[0].1;
         let mut domains = vec![self.sonar; task.game.observation_dim()];
-        if task.goal_bearing {
+        if task.goal_bearing.is_some() {
             domains.push((-std::f64::consts::PI, std::f64::consts::PI));
         }
         let mut cfg = AgentConfig::new(domains, bounds, self.q, self.gamma())

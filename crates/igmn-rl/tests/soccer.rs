@@ -230,39 +230,66 @@ fn the_exploration_seed_changes_the_exploration_not_the_placements() {
 
 #[test]
 fn the_goal_bearing_follows_the_robots_pose_and_reaches_the_agent() {
-    use igmn_rl::soccer::IgmnSoccer;
+    use igmn_rl::soccer::{GoalBearing, IgmnSoccer};
     use std::f64::consts::{FRAC_PI_2, PI};
     let mut task = SoccerTask::new(10);
     let plain = task.observation_dim();
-    task.goal_bearing = true;
+    task.goal_bearing = Some(GoalBearing::DeadReckoned);
     assert_eq!(task.observation_dim(), plain + 1);
     let obs = task.reset(4);
     assert_eq!(obs.len(), plain + 1);
     // The robot starts on the goal's axis facing it.
     assert!(obs[plain].abs() < 1e-12, "{}", obs[plain]);
-    // Facing +y, the goal is on its right; facing away, behind it (+π, not −π).
-    task.game.robot.pose.theta = FRAC_PI_2;
-    assert!((task.bearing() + FRAC_PI_2).abs() < 1e-12);
-    task.game.robot.pose.theta = PI;
-    assert!((task.bearing() - PI).abs() < 1e-12);
+    // Facing +y (by its odometry), the goal is on its right; facing away, behind it (+π, not
+    // −π).
+    task.game.robot.odom.theta = FRAC_PI_2;
+    assert!((task.bearing(GoalBearing::DeadReckoned) + FRAC_PI_2).abs() < 1e-12);
+    task.game.robot.odom.theta = PI;
+    assert!((task.bearing(GoalBearing::DeadReckoned) - PI).abs() < 1e-12);
     // Above the goal's axis, facing it along x: the goal is to the right, atan(y / dx).
-    task.game.robot.pose = igmn_sim::Pose {
+    task.game.robot.odom = igmn_sim::Pose {
         x: 5.0,
         y: 4.0,
         theta: 0.0,
     };
-    assert!((task.bearing() + (4.0f64 / 4.0).atan()).abs() < 1e-12);
+    let odo = -(4.0f64 / 4.0).atan();
+    assert!((task.bearing(GoalBearing::DeadReckoned) - odo).abs() < 1e-12);
+    // Dead reckoning reads the odometry, a seen goal the true pose: facing +x at (5, −4), the
+    // goal (9, 0) lies 45° to the robot's left.
+    task.game.robot.pose = igmn_sim::Pose {
+        x: 5.0,
+        y: -4.0,
+        theta: 0.0,
+    };
+    assert!((task.bearing(GoalBearing::DeadReckoned) - odo).abs() < 1e-12);
+    assert!((task.bearing(GoalBearing::Seen) - 0.25 * PI).abs() < 1e-12);
     // The step's observation carries it too, and the agent's state region has its value.
     let step = task.step(&[0.0, 0.0]).unwrap();
     assert_eq!(step.observation.len(), plain + 1);
-    assert!((step.observation[plain] - task.bearing()).abs() < 1e-12);
-    let s = IgmnSoccer {
-        goal_bearing: true,
-        ..IgmnSoccer::ours()
-    };
+    let b = task.bearing(GoalBearing::DeadReckoned);
+    assert!((step.observation[plain] - b).abs() < 1e-12);
+    // The headline sees it; the paper's agent and our first see the sonars only.
+    let [s, first, paper] = presets();
+    assert_eq!(s.goal_bearing, Some(GoalBearing::Seen));
+    assert_eq!((first.goal_bearing, paper.goal_bearing), (None, None));
+    assert_eq!(
+        (first.task().goal_bearing, paper.task().goal_bearing),
+        (None, None)
+    );
     let t = s.task();
-    assert!(t.goal_bearing);
+    assert_eq!(t.goal_bearing, Some(GoalBearing::Seen));
     let agent = s.agent(&t, 0).unwrap();
     assert_eq!(agent.network().dim(), plain + 1 + 2 + 1);
-    assert!(!IgmnSoccer::ours().goal_bearing);
+    let sonars_only = IgmnSoccer {
+        goal_bearing: None,
+        ..s
+    };
+    assert_eq!(
+        sonars_only
+            .agent(&sonars_only.task(), 0)
+            .unwrap()
+            .network()
+            .dim(),
+        plain + 2 + 1
+    );
 }

@@ -188,6 +188,13 @@ pub fn run(quick: bool) -> Result<Results, String> {
             IgmnSoccer::first_reading(),
         ),
         (
+            "ours seeing the sonars only (the paper's state; no goal bearing — the headline until 2026-12-22)",
+            IgmnSoccer {
+                goal_bearing: None,
+                ..agent.clone()
+            },
+        ),
+        (
             "ours without the shaping (eq. 7 alone)",
             IgmnSoccer {
                 shaping: 0.0,
@@ -293,6 +300,7 @@ pub fn results_json(r: &Results) -> serde_json::Value {
             "exploration_halflife_episodes": r.agent.exploration_halflife,
             "n_step": r.agent.n_step,
             "shaping_kappa_s": r.agent.shaping,
+            "goal_bearing": format!("{:?}", r.agent.goal_bearing),
             "actions": format!("{:?}", r.agent.actions),
             "q_domain": [r.agent.q.0, r.agent.q.1],
         },
@@ -643,16 +651,21 @@ pub fn report(r: &Results, fig7: &str, fig8: &str) -> String {
          b = 2/L, d_bg from the ball's centre to the centre of the goal mouth) paid r·Δt per \
          control step, ±10 on the terminal step of a goal or an out (\"for a second\"), nothing \
          extra on the timeout. Regions: the paper's sonars (8) and wheel speeds (2), plus the \
-         Q value the RL method needs. {} seeds × {} episodes.\n\n\
+         Q value the RL method needs{}. {} seeds × {} episodes.\n\n\
          **The headline agent is ours** (the pendulum's agent, docs/rl.md): wheel speeds by \
          search ({} over ±0.3 m/s), ε-greedy {} halving every {} episodes, {}-step SARSA \
          returns, a decision every {:.2} s with γ = {} per second ({:.3} per decision), \
          potential-based shaping with κ = {:.2} s, the potential of standing still (a stated \
          deviation from eq. 7: it keeps eq. 7's optimal policy; a decision in which nothing \
-         moves then earns 0), δ = {} with the χ² novelty test ({}) — the paper preset's Q error over \
+         moves then earns 0){}, δ = {} with the χ² novelty test ({}) — the paper preset's Q error over \
          the 8 sonars adds thousands of units within 20 episodes. The paper's agent is the \
          first variant below.\n\n\
          | number | paper | ours | note |\n|---|---:|---:|---|\n",
+        if a.goal_bearing.is_some() {
+            "; our agent's state also holds the goal's bearing from the robot's heading"
+        } else {
+            ""
+        },
         s.seeds,
         s.episodes,
         match &a.actions {
@@ -668,6 +681,19 @@ pub fn report(r: &Results, fig7: &str, fig8: &str) -> String {
         a.gamma_per_s,
         a.gamma(),
         a.shaping,
+        match a.goal_bearing {
+            Some(igmn_rl::soccer::GoalBearing::Seen) => {
+                ", and the goal's bearing from the robot's heading beside the sonars (from the \
+                 robot's true pose: what a camera that sees the goal gives, noise-free here; a \
+                 stated deviation: the paper's agent and the sonar chaser see the sonars only)"
+            }
+            Some(igmn_rl::soccer::GoalBearing::DeadReckoned) => {
+                ", and the goal's bearing from the robot's heading beside the sonars (from dead \
+                 reckoning with the simulated Pioneer's odometry errors; a stated deviation: the \
+                 paper's agent and the sonar chaser see the sonars only)"
+            }
+            None => "",
+        },
         a.network.delta,
         match a.network.novelty {
             igmn_core::Novelty::ChiSquare { beta } => format!("β = {beta}"),
