@@ -188,7 +188,7 @@ pub fn run(quick: bool) -> Result<Results, String> {
             IgmnSoccer::first_reading(),
         ),
         (
-            "ours seeing the sonars only (the paper's state; no goal bearing — the headline until 2026-12-22)",
+            "ours seeing the sonars only (the paper's state, no goal bearing)",
             IgmnSoccer {
                 goal_bearing: None,
                 ..agent.clone()
