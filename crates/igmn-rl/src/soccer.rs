@@ -1,6 +1,7 @@
 //! The robot-soccer task of the paper on igmn-sim's soccer world (feature `experiments`): the
 //! task as an [`Environment`], the paper's two per-episode measures, and two baselines that see
-//! what a learner sees (the eight sonars).
+//! the eight sonars (the paper's learner sees the same; ours also the goal's bearing,
+//! [`GoalBearing`]).
 //!
 //! Choices (the experiment's report states them too): the robot starts at (−6, 0) facing the
 //! goal at x = +9; the ball is placed at rest 1–4 m ahead within ±40°, re-drawn until the sonars
@@ -20,8 +21,8 @@ use crate::{
     Actions, AgentConfig, Environment, Exploration, IgmnAgent, Learner, RlError, Step, Target,
 };
 
-/// The soccer task as an [`Environment`]: observation the 8 sonar readings, action the two
-/// wheel speeds; a goal or an out is terminal, the t_max timeout a truncation.
+/// The soccer task as an [`Environment`]: observation the 8 sonar readings (plus the goal's
+/// bearing when [`SoccerTask::goal_bearing`] is set), action the two wheel speeds; a goal or an out is terminal, the t_max timeout a truncation.
 #[derive(Debug, Clone)]
 pub struct SoccerTask {
     /// The simulated game.
@@ -386,7 +387,7 @@ impl IgmnSoccer {
     /// potential-based shaping whose potential is the value of standing still
     /// ([`IgmnSoccer::still_kappa`]: κ = 9.74 s), seeing the goal's bearing beside the sonars
     /// ([`GoalBearing::Seen`]). Its network uses the χ² test (β = 0.001; 0.01 until the
-    /// bearing: as good on 16 probe seeds with 30 % fewer units, docs/rl.md) with δ = 0.2:
+    /// bearing: as good on 16 probe seeds with a third fewer units, docs/rl.md) with δ = 0.2:
     /// with the preset's Q error over the 8 sonars it added 3,187 units in 20 episodes
     /// (measured), and a decision then costs 13 ms.
     pub fn ours() -> Self {

@@ -281,6 +281,11 @@ fn the_goal_bearing_follows_the_robots_pose_and_reaches_the_agent() {
     assert_eq!(t.goal_bearing, Some(GoalBearing::Seen));
     let agent = s.agent(&t, 0).unwrap();
     assert_eq!(agent.network().dim(), plain + 1 + 2 + 1);
+    // The state region's last value is the bearing, over ±π; the sonars keep their domain.
+    let state = &agent.network().config().regions()[0];
+    assert_eq!(state.min.len(), plain + 1);
+    assert_eq!((state.min[plain], state.max[plain]), (-PI, PI));
+    assert_eq!((state.min[0], state.max[0]), s.sonar);
     let sonars_only = IgmnSoccer {
         goal_bearing: None,
         ..s

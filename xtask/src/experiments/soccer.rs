@@ -1,5 +1,5 @@
 //! soccer: the paper's robot-soccer task (its Figures 7 and 8) — the IGMN agent leading a ball
-//! into the goal from eight sonars, 30 seeds × 1000 episodes, beside a random and a scripted
+//! into the goal from eight sonars and the goal's bearing, 30 seeds × 1000 episodes, beside a random and a scripted
 //! sonar-only baseline.
 
 use std::path::Path;
@@ -188,7 +188,7 @@ pub fn run(quick: bool) -> Result<Results, String> {
             IgmnSoccer::first_reading(),
         ),
         (
-            "ours seeing the sonars only (the paper's state, no goal bearing)",
+            "ours seeing the sonars only (the paper's state, no goal bearing; β 0.001)",
             IgmnSoccer {
                 goal_bearing: None,
                 ..agent.clone()
@@ -202,7 +202,7 @@ pub fn run(quick: bool) -> Result<Results, String> {
             },
         ),
         (
-            "ours with κ = 60 s (the headline before 2026-12-20's standing-still potential)",
+            "ours with κ = 60 s (the shaping before 2026-12-20's standing-still potential; with the bearing, β 0.001)",
             IgmnSoccer {
                 shaping: 60.0,
                 ..agent.clone()
