@@ -11,7 +11,8 @@
 //! `IgmnSoccer::ball_shaping`), `LEVELS` with `REFINE` (the search's grid per wheel and its
 //! refinement rounds), `TAUGHT` (episodes the sonar chaser plays first while the agent learns,
 //! `IgmnSoccer::taught_episodes`), `BEARING=0` (the agent sees the sonars only, not the goal's
-//! bearing, `IgmnSoccer::goal_bearing`; `BEARING=odometry`: the bearing from dead reckoning). With `PER_SEED` set it prints each seed's last 50 episodes
+//! bearing, `IgmnSoccer::goal_bearing`; `BEARING=odometry`: the bearing from dead reckoning).
+//! With `PER_SEED` set it prints each seed's last 50 episodes
 //! and its goals per 100 episodes too; with `CHASER` set it runs the sonar chaser on the
 //! placements of the last 50 episodes instead. `PLACEMENTS=p` gives every run the ball
 //! placements of run p (each exploring with its own seed), `EXPLORE=x` every run the

@@ -22,7 +22,8 @@ use crate::{
 };
 
 /// The soccer task as an [`Environment`]: observation the 8 sonar readings (plus the goal's
-/// bearing when [`SoccerTask::goal_bearing`] is set), action the two wheel speeds; a goal or an out is terminal, the t_max timeout a truncation.
+/// bearing when [`SoccerTask::goal_bearing`] is set), action the two wheel speeds; a goal or an
+/// out is terminal, the t_max timeout a truncation.
 #[derive(Debug, Clone)]
 pub struct SoccerTask {
     /// The simulated game.
