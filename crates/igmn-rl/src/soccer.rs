@@ -75,7 +75,8 @@ impl SoccerTask {
         };
         let g = self.game.goal_centre();
         let b = (g.y - p.y).atan2(g.x - p.x) - p.theta;
-        // Wrapped into (−π, π].
+        // Wrapped into (−π, π] — not igmn_sim's `wrap_angle`, whose [−π, π) would read a goal
+        // straight behind the robot as −π.
         let w = b - std::f64::consts::TAU * (b / std::f64::consts::TAU).round();
         if w <= -std::f64::consts::PI {
             w + std::f64::consts::TAU
@@ -85,7 +86,7 @@ impl SoccerTask {
     }
 
     /// The sonars, then the goal's bearing when [`SoccerTask::goal_bearing`] is set.
-    fn observation(&mut self, mut sonars: Vec<f64>) -> Vec<f64> {
+    fn observation(&self, mut sonars: Vec<f64>) -> Vec<f64> {
         if let Some(source) = self.goal_bearing {
             sonars.push(self.bearing(source));
         }
