@@ -95,7 +95,10 @@ fn main() {
         let w = 50.min(episodes);
         let eps = on_two_threads(&seeds, |k| {
             baseline_run(
-                Baseline::Scripted,
+                match num("CHASER").filter(|g| *g > 0.0) {
+                    Some(gain) => Baseline::ScriptedBearing(gain),
+                    None => Baseline::Scripted,
+                },
                 s.decision_steps,
                 k,
                 episodes - w..episodes,

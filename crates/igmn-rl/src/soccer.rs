@@ -273,17 +273,22 @@ impl SonarChaser {
             near: 4.5,
         }
     }
-    /// The wheel speeds (left, right) for a sonar scan.
-    pub fn command(&self, sonar: &[f64]) -> Vec<f64> {
-        let v = self.max_speed;
+    /// The front sonar (0 = +50° … 5 = −50°) with the shortest reading, and that reading.
+    fn nearest_front(sonar: &[f64]) -> Option<(usize, f64)> {
         // Sonars 1..=6 are +50° … −50°.
-        let front = sonar.get(1..7).unwrap_or(&[]);
-        let Some((k, r)) = front
+        sonar
+            .get(1..7)
+            .unwrap_or(&[])
             .iter()
             .copied()
             .enumerate()
             .min_by(|a, b| a.1.total_cmp(&b.1))
-        else {
+    }
+
+    /// The wheel speeds (left, right) for a sonar scan.
+    pub fn command(&self, sonar: &[f64]) -> Vec<f64> {
+        let v = self.max_speed;
+        let Some((k, r)) = Self::nearest_front(sonar) else {
             return vec![0.0, 0.0];
         };
         if r > self.near {
@@ -301,6 +306,67 @@ impl SonarChaser {
 }
 
 impl Learner for SonarChaser {
+    fn start(&mut self, obs: &[f64]) -> Result<Vec<f64>, RlError> {
+        Ok(self.command(obs))
+    }
+    fn observe(
+        &mut self,
+        _obs: &[f64],
+        _action: &[f64],
+        step: &Step,
+    ) -> Result<Option<Vec<f64>>, RlError> {
+        Ok((!(step.terminal || step.truncated)).then(|| self.command(&step.observation)))
+    }
+}
+
+/// The gain of the bearing chaser the experiment reports (1/rad: a goal 1 rad to the side stops
+/// the inner wheel). Chosen from 0.5, 0.7, 0.85, 1, 1.2, 1.5, 2 and 4 on seeds 1000–1015, not
+/// the experiment's (docs/rl.md).
+pub const BEARING_CHASER_GAIN: f64 = 1.0;
+
+/// The sonar chaser that also reads the goal's bearing, the ninth value of a task with
+/// [`SoccerTask::goal_bearing`] (what our agent sees): it searches and turns towards the ball as
+/// [`SonarChaser`] does, and while the ball is ahead (±10°) it steers the push towards the goal:
+/// the wheel on the goal's side slows by `gain`·|bearing|·speed (at most to a standstill), so a
+/// goal to the left curves the push left. A baseline for what the bearing alone is worth; with
+/// `gain` 0 it is the sonar chaser.
+#[derive(Debug, Clone, Copy)]
+pub struct BearingChaser {
+    /// The chaser it steers.
+    pub chaser: SonarChaser,
+    /// Slowing of the inner wheel per radian of the goal's bearing (1/rad).
+    pub gain: f64,
+}
+
+impl BearingChaser {
+    /// The bearing chaser for the task's wheel-speed limit, with `gain`.
+    pub fn new(max_speed: f64, gain: f64) -> Self {
+        BearingChaser {
+            chaser: SonarChaser::new(max_speed),
+            gain,
+        }
+    }
+    /// The wheel speeds (left, right) for the 8 sonars followed by the goal's bearing (rad);
+    /// without the bearing, the sonar chaser's.
+    pub fn command(&self, obs: &[f64]) -> Vec<f64> {
+        let c = &self.chaser;
+        let (Some(&bearing), Some((k, r))) = (obs.get(8), SonarChaser::nearest_front(obs)) else {
+            return c.command(obs);
+        };
+        if r > c.near || !matches!(k, 2 | 3) {
+            return c.command(obs);
+        }
+        let v = c.max_speed;
+        let slow = (self.gain * bearing.abs()).min(1.0);
+        if bearing > 0.0 {
+            vec![v * (1.0 - slow), v]
+        } else {
+            vec![v, v * (1.0 - slow)]
+        }
+    }
+}
+
+impl Learner for BearingChaser {
     fn start(&mut self, obs: &[f64]) -> Result<Vec<f64>, RlError> {
         Ok(self.command(obs))
     }
@@ -363,7 +429,8 @@ pub struct IgmnSoccer {
     pub sonar: (f64, f64),
     /// Stop a run once more than this many units were added (`None`: never).
     pub unit_cap: Option<u64>,
-    /// The run's first this many episodes are played by the sonar chaser ([`SonarChaser`]),
+    /// The run's first this many episodes are played by the chaser ([`BearingChaser`] with
+    /// [`BEARING_CHASER_GAIN`] when the agent sees the goal's bearing, else the sonar chaser),
     /// with a uniformly random action instead at probability `epsilon` (constant), and the
     /// agent learns from them as from its own (a stated deviation: a teacher; 0 in every
     /// preset). They count in the exploration's half-life like the agent's own episodes.
@@ -575,7 +642,7 @@ pub fn soccer_run(
             let mut learner = Taught {
                 agent: &mut agent,
                 cap: s.unit_cap,
-                teacher: SonarChaser::new(bounds[0].1),
+                teacher: BearingChaser::new(bounds[0].1, BEARING_CHASER_GAIN),
                 bounds,
                 epsilon: s.epsilon,
                 rng: &mut teach_rng,
@@ -613,13 +680,14 @@ pub fn soccer_run(
     })
 }
 
-/// A learner whose actions come from a teacher (the sonar chaser, or a uniformly random action
-/// at probability `epsilon`) while `agent` learns every transition as its own (SARSA
+/// A learner whose actions come from a teacher (the chaser — [`BearingChaser`], which is the
+/// sonar chaser on a task without the bearing — or a uniformly random action at probability
+/// `epsilon`) while `agent` learns every transition as its own (SARSA
 /// bootstrapped on the teacher's next action, n-step as the agent is configured).
 struct Taught<'a> {
     agent: &'a mut IgmnAgent,
     cap: Option<u64>,
-    teacher: SonarChaser,
+    teacher: BearingChaser,
     bounds: Vec<(f64, f64)>,
     epsilon: f64,
     rng: &'a mut Rng,
@@ -660,7 +728,7 @@ impl Learner for Taught<'_> {
 /// The teacher's action at `obs`: uniformly random in `bounds` at probability `epsilon`, the
 /// chaser's otherwise.
 fn teach(
-    teacher: &SonarChaser,
+    teacher: &BearingChaser,
     bounds: &[(f64, f64)],
     epsilon: f64,
     rng: &mut Rng,
@@ -674,12 +742,14 @@ fn teach(
 }
 
 /// Which baseline to run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Baseline {
     /// [`RandomPolicy`].
     Random,
     /// [`SonarChaser`].
     Scripted,
+    /// [`BearingChaser`] with this gain (1/rad), on the task with the seen goal bearing.
+    ScriptedBearing(f64),
 }
 
 /// The baseline's measures on the episodes `episode_seed(seed, ep)` for `ep` in `episodes`
@@ -691,6 +761,9 @@ pub fn baseline_run(
     episodes: std::ops::Range<usize>,
 ) -> Result<Vec<SoccerEpisode>, RlError> {
     let mut task = SoccerTask::new(decision_steps);
+    if matches!(which, Baseline::ScriptedBearing(_)) {
+        task.goal_bearing = Some(GoalBearing::Seen);
+    }
     let bounds = task.action_bounds();
     episodes
         .map(|ep| {
@@ -702,6 +775,9 @@ pub fn baseline_run(
                 }
                 Baseline::Scripted => {
                     soccer_episode(&mut task, &mut SonarChaser::new(bounds[0].1), es)
+                }
+                Baseline::ScriptedBearing(gain) => {
+                    soccer_episode(&mut task, &mut BearingChaser::new(bounds[0].1, gain), es)
                 }
             }
         })

@@ -35,6 +35,51 @@ fn the_measures_follow_the_outcome_and_the_baselines_are_deterministic() {
     eprintln!("sonar chaser: {goals} goals in 6 episodes");
 }
 
+/// The bearing chaser pushes straight as the sonar chaser does when the goal is ahead, slows
+/// the wheel on the goal's side by gain·|bearing| (to a standstill at most) while the ball is
+/// ahead, leaves the search and the turns to the ball to the sonar chaser, and without a
+/// bearing is the sonar chaser.
+#[test]
+fn the_bearing_chaser_steers_the_push_towards_the_goal() {
+    use igmn_rl::soccer::BearingChaser;
+    let (v, far) = (0.3, 5.0);
+    let sonar = |nearest: usize| {
+        let mut s = vec![far; 8];
+        s[nearest] = 1.0;
+        s
+    };
+    let with = |s: Vec<f64>, b: f64| {
+        let mut s = s;
+        s.push(b);
+        s
+    };
+    let b = BearingChaser::new(v, 1.0);
+    let plain = SonarChaser::new(v);
+    // The ball ahead (sonar 3, +10°).
+    assert_eq!(b.command(&with(sonar(3), 0.0)), vec![v, v]);
+    let left = b.command(&with(sonar(3), 0.25));
+    assert!(
+        (left[0] - 0.75 * v).abs() < 1e-12 && left[1] == v,
+        "{left:?}"
+    );
+    let right = b.command(&with(sonar(4), -0.25));
+    assert!(
+        right[0] == v && (right[1] - 0.75 * v).abs() < 1e-12,
+        "{right:?}"
+    );
+    assert_eq!(b.command(&with(sonar(3), 2.5)), vec![0.0, v]);
+    // The ball to the side, or nothing near: the sonar chaser's turn and search.
+    for s in [sonar(1), sonar(6), vec![far; 8]] {
+        assert_eq!(b.command(&with(s.clone(), 1.0)), plain.command(&s));
+        assert_eq!(b.command(&s), plain.command(&s));
+    }
+    assert_eq!(b.command(&sonar(3)), plain.command(&sonar(3)));
+    assert_eq!(
+        BearingChaser::new(v, 0.0).command(&with(sonar(3), 1.0)),
+        vec![v, v]
+    );
+}
+
 /// Every soccer preset: ours, our first agent, the paper's.
 fn presets() -> [igmn_rl::soccer::IgmnSoccer; 3] {
     use igmn_rl::soccer::IgmnSoccer;
@@ -167,7 +212,7 @@ fn the_soccer_target_setting_reaches_the_agent() {
 /// ε > 0 a taught run is still bit-identical for a seed.
 #[test]
 fn taught_episodes_are_the_chasers_and_the_agent_learns_from_them() {
-    use igmn_rl::soccer::{Baseline, IgmnSoccer, baseline_run, soccer_run};
+    use igmn_rl::soccer::{BEARING_CHASER_GAIN, Baseline, IgmnSoccer, baseline_run, soccer_run};
     for s in presets() {
         assert_eq!(s.taught_episodes, 0);
     }
@@ -177,7 +222,14 @@ fn taught_episodes_are_the_chasers_and_the_agent_learns_from_them() {
         ..IgmnSoccer::ours()
     };
     let run = soccer_run(&s, 3, 3, &|| {}).unwrap();
-    let chaser = baseline_run(Baseline::Scripted, s.decision_steps, 3, 0..3).unwrap();
+    // The headline agent sees the goal's bearing, so its teacher is the bearing chaser.
+    let chaser = baseline_run(
+        Baseline::ScriptedBearing(BEARING_CHASER_GAIN),
+        s.decision_steps,
+        3,
+        0..3,
+    )
+    .unwrap();
     assert_eq!(run.episodes.len(), 3);
     let ending =
         |e: &igmn_rl::soccer::SoccerEpisode| (e.final_distance_m, e.goal, e.out, e.length_s);

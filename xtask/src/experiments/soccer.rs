@@ -1,12 +1,14 @@
 //! soccer: the paper's robot-soccer task (its Figures 7 and 8) — the IGMN agent leading a ball
-//! into the goal from eight sonars and the goal's bearing, 30 seeds × 1000 episodes, beside a random and a scripted
-//! sonar-only baseline.
+//! into the goal from eight sonars and the goal's bearing, 30 seeds × 1000 episodes, beside a
+//! random and two scripted baselines: the sonar chaser (the sonars only) and the bearing chaser
+//! (the sonars and the goal's bearing, what our agent sees).
 
 use std::path::Path;
 use std::time::Instant;
 
 use igmn_rl::soccer::{
-    Baseline, IgmnSoccer, SoccerEpisode, SoccerRun, baseline_run, minimum_times, soccer_run,
+    BEARING_CHASER_GAIN, Baseline, IgmnSoccer, SoccerEpisode, SoccerRun, baseline_run,
+    minimum_times, soccer_run,
 };
 use igmn_sim::World;
 use plotters::prelude::*;
@@ -71,6 +73,8 @@ pub struct Results {
     pub random: Vec<SoccerEpisode>,
     /// The sonar chaser's episodes (all seeds).
     pub scripted: Vec<SoccerEpisode>,
+    /// The bearing chaser's episodes (all seeds).
+    pub scripted_bearing: Vec<SoccerEpisode>,
     /// The scripted true-state player's times to goal (the placements it scored).
     pub min_scripted: Vec<f64>,
     /// Straight-line lower bounds of the episode time, per placement.
@@ -169,6 +173,11 @@ pub fn run(quick: bool) -> Result<Results, String> {
     bar.finish_and_clear();
     let random = baseline(Baseline::Random, &s, agent.decision_steps)?;
     let scripted = baseline(Baseline::Scripted, &s, agent.decision_steps)?;
+    let scripted_bearing = baseline(
+        Baseline::ScriptedBearing(BEARING_CHASER_GAIN),
+        &s,
+        agent.decision_steps,
+    )?;
     let (min_scripted, min_bound) = minimum_times(7_777, s.placements);
     let preset = igmn_core::IgmnConfig {
         regions: Vec::new(),
@@ -225,6 +234,7 @@ pub fn run(quick: bool) -> Result<Results, String> {
         runs,
         random,
         scripted,
+        scripted_bearing,
         min_scripted,
         min_bound,
         placements: s.placements,
@@ -260,6 +270,9 @@ pub fn results_json(r: &Results) -> serde_json::Value {
             "why": "the fastest goal among the runs' last episodes, else the ball nearest the goal",
         })
     });
+    // The summary's keys, as the other baselines', and the gain.
+    let mut scripted_bearing = summary(&r.scripted_bearing);
+    scripted_bearing["gain_per_rad"] = serde_json::json!(BEARING_CHASER_GAIN);
     serde_json::json!({
         "seeds": r.settings.seeds,
         "episodes": r.settings.episodes,
@@ -290,6 +303,7 @@ pub fn results_json(r: &Results) -> serde_json::Value {
         "baselines": {
             "random": summary(&r.random),
             "scripted": summary(&r.scripted),
+            "scripted_bearing": scripted_bearing,
         },
         "agent": {
             "decision_s": r.agent.decision_s(),
@@ -464,6 +478,11 @@ pub fn figure7(r: &Results, path: &Path) -> Result<(), String> {
         for (eps, name, col) in [
             (&r.random, "random policy", ORANGE),
             (&r.scripted, "scripted sonar chaser", GREEN),
+            (
+                &r.scripted_bearing,
+                "scripted chaser with the goal's bearing",
+                super::plot::palette::CATEGORICAL[4],
+            ),
         ] {
             let v = mean(eps.iter().map(f));
             let shown = if unit.is_empty() {
@@ -784,6 +803,10 @@ pub fn report(r: &Results, fig7: &str, fig8: &str) -> String {
         (format!("IGMN agent (last {k})"), None),
         ("random wheel speeds".to_string(), Some(&r.random)),
         ("scripted sonar chaser".to_string(), Some(&r.scripted)),
+        (
+            format!("scripted chaser with the goal's bearing (gain {BEARING_CHASER_GAIN} per rad)"),
+            Some(&r.scripted_bearing),
+        ),
     ] {
         let (d, t, g, o) = match e {
             None => (
@@ -844,6 +867,10 @@ pub fn report(r: &Results, fig7: &str, fig8: &str) -> String {
         mean(r.scripted.iter().map(|x| x.final_distance_m)),
         mean(r.scripted.iter().map(|x| x.goal as u8 as f64)),
     );
+    let (bearing_d, bearing_g) = (
+        mean(r.scripted_bearing.iter().map(|x| x.final_distance_m)),
+        mean(r.scripted_bearing.iter().map(|x| x.goal as u8 as f64)),
+    );
     let (d, g) = (
         r.last100(|e| e.final_distance_m),
         r.last100(|e| e.goal as u8 as f64),
@@ -858,13 +885,16 @@ pub fn report(r: &Results, fig7: &str, fig8: &str) -> String {
         "\n**Measured, against the paper and the chaser.** The mean ball–goal distance goes from \
          {first:.2} m over the first {kw} episodes to {late:.2} m over the last {kw}, with {:.1} % \
          goals over the last {k}{d_last}, against the paper's stated ≈ 0.6 m and the sonar chaser's {chaser_d:.2} m \
-         and {:.1} %: the agent is {} the chaser on distance and {} it on goals. \
-         docs/rl.md (\"Robot soccer\") gives what we tried.\n\n\
+         and {:.1} %: the agent is {} the chaser on distance and {} it on goals. The chaser \
+         that also reads the goal's bearing, as our agent does, reaches {bearing_d:.2} m and \
+         {:.1} % goals: what the bearing is worth to a hand-written rule, and how far the \
+         agent is from using it. docs/rl.md (\"Robot soccer\") gives what we tried.\n\n\
          ![soccer, Figure 7]({fig7})\n\n![soccer, Figure 8]({fig8})\n",
         100.0 * g,
         100.0 * chaser_g,
         if d < chaser_d { "ahead of" } else { "behind" },
         if g > chaser_g { "ahead of" } else { "behind" },
+        100.0 * bearing_g,
     ));
     out
 }
