@@ -33,6 +33,9 @@ pub struct Settings {
     pub variant_seeds: u64,
     /// See `variant_seeds`.
     pub variant_episodes: usize,
+    /// Episodes the bearing chaser plays at the start of each run of the taught agent (which
+    /// runs as many seeds and episodes as the headline).
+    pub taught_episodes: usize,
 }
 
 impl Settings {
@@ -47,6 +50,7 @@ impl Settings {
                 placements: 50,
                 variant_seeds: 2,
                 variant_episodes: 10,
+                taught_episodes: 4,
             }
         } else {
             Settings {
@@ -56,6 +60,7 @@ impl Settings {
                 placements: 300,
                 variant_seeds: 4,
                 variant_episodes: 200,
+                taught_episodes: 150,
             }
         }
     }
@@ -69,6 +74,9 @@ pub struct Results {
     pub agent: IgmnSoccer,
     /// The learning runs, in seed order.
     pub runs: Vec<SoccerRun>,
+    /// The taught agent (the headline taught by the bearing chaser for its first
+    /// `settings.taught_episodes` episodes): its runs, in seed order, and its wall seconds.
+    pub taught: (IgmnSoccer, Vec<SoccerRun>, f64),
     /// The random policy's episodes (all seeds).
     pub random: Vec<SoccerEpisode>,
     /// The sonar chaser's episodes (all seeds).
@@ -107,13 +115,11 @@ impl Results {
     }
     /// Mean of a measure over every run's last 100 episodes.
     pub fn last100(&self, f: impl Fn(&SoccerEpisode) -> f64) -> f64 {
-        let k = self.last_k();
-        let n = self.settings.episodes;
-        mean(
-            self.runs
-                .iter()
-                .flat_map(|r| r.episodes[n - k..].iter().map(&f)),
-        )
+        last_k_of(&self.runs, self.last_k(), f)
+    }
+    /// [`Results::last100`] of the taught agent.
+    pub fn taught_last100(&self, f: impl Fn(&SoccerEpisode) -> f64) -> f64 {
+        last_k_of(&self.taught.1, self.last_k(), f)
     }
     /// The first episode (1-based) where the mean distance falls below half its first-50 mean.
     pub fn distance_landmark(&self) -> Option<usize> {
@@ -149,6 +155,15 @@ impl Results {
     }
 }
 
+/// Mean of a measure over the last `k` episodes of every run.
+fn last_k_of(runs: &[SoccerRun], k: usize, f: impl Fn(&SoccerEpisode) -> f64) -> f64 {
+    mean(runs.iter().flat_map(|r| {
+        r.episodes[r.episodes.len().saturating_sub(k)..]
+            .iter()
+            .map(&f)
+    }))
+}
+
 fn baseline(which: Baseline, s: &Settings, steps: usize) -> Result<Vec<SoccerEpisode>, String> {
     let from = s.episodes.saturating_sub(s.baseline_episodes);
     let per_seed: Vec<Vec<SoccerEpisode>> = (0..s.seeds)
@@ -163,13 +178,25 @@ fn baseline(which: Baseline, s: &Settings, steps: usize) -> Result<Vec<SoccerEpi
 pub fn run(quick: bool) -> Result<Results, String> {
     let s = Settings::new(quick);
     let agent = IgmnSoccer::default();
-    let bar = progress::bar(s.seeds * s.episodes as u64, "soccer", "episodes");
+    let taught_agent = IgmnSoccer {
+        taught_episodes: s.taught_episodes,
+        ..agent.clone()
+    };
+    let bar = progress::bar(2 * s.seeds * s.episodes as u64, "soccer", "episodes");
     let t0 = Instant::now();
     let runs: Vec<SoccerRun> = (0..s.seeds)
         .into_par_iter()
         .map(|seed| soccer_run(&agent, seed, s.episodes, &|| bar.inc(1)).map_err(|e| e.to_string()))
         .collect::<Result<_, _>>()?;
     let wall_s_total = t0.elapsed().as_secs_f64();
+    let t1 = Instant::now();
+    let taught_runs: Vec<SoccerRun> = (0..s.seeds)
+        .into_par_iter()
+        .map(|seed| {
+            soccer_run(&taught_agent, seed, s.episodes, &|| bar.inc(1)).map_err(|e| e.to_string())
+        })
+        .collect::<Result<_, _>>()?;
+    let taught = (taught_agent, taught_runs, t1.elapsed().as_secs_f64());
     bar.finish_and_clear();
     let random = baseline(Baseline::Random, &s, agent.decision_steps)?;
     let scripted = baseline(Baseline::Scripted, &s, agent.decision_steps)?;
@@ -232,6 +259,7 @@ pub fn run(quick: bool) -> Result<Results, String> {
         settings: s,
         agent,
         runs,
+        taught,
         random,
         scripted,
         scripted_bearing,
@@ -273,6 +301,41 @@ pub fn results_json(r: &Results) -> serde_json::Value {
     // The summary's keys, as the other baselines', and the gain.
     let mut scripted_bearing = summary(&r.scripted_bearing);
     scripted_bearing["gain_per_rad"] = serde_json::json!(BEARING_CHASER_GAIN);
+    let taught_window = |f: fn(&SoccerEpisode) -> f64, first: bool| {
+        let k = r.last_k();
+        if first {
+            mean(
+                r.taught
+                    .1
+                    .iter()
+                    .flat_map(|x| x.episodes[..k.min(x.episodes.len())].iter().map(f)),
+            )
+        } else {
+            r.taught_last100(f)
+        }
+    };
+    let window = |first: bool| {
+        serde_json::json!({
+            "episodes": r.last_k(),
+            "final_distance_m": taught_window(|e| e.final_distance_m, first),
+            "time_to_goal_s": taught_window(|e| e.time_to_goal_s, first),
+            "goal_fraction": taught_window(|e| e.goal as u8 as f64, first),
+            "out_fraction": taught_window(|e| e.out as u8 as f64, first),
+        })
+    };
+    let taught = serde_json::json!({
+        "what": "the headline agent, its first taught_episodes episodes played by the bearing chaser (with a random action at probability epsilon) and learned as its own",
+        "taught_episodes": r.taught.0.taught_episodes,
+        "teacher_gain_per_rad": BEARING_CHASER_GAIN,
+        "seeds": r.taught.1.len(),
+        "episodes": r.settings.episodes,
+        "first100": window(true),
+        "last100": window(false),
+        "units_mean": mean(r.taught.1.iter().map(|x| x.units_added as f64)),
+        "wall_s_total": r.taught.2,
+        "goal_fraction_per_episode": (0..r.settings.episodes).map(|e| mean(r.taught.1.iter().map(|x| x.episodes[e].goal as u8 as f64))).collect::<Vec<_>>(),
+        "final_distance_m_per_episode": (0..r.settings.episodes).map(|e| mean(r.taught.1.iter().map(|x| x.episodes[e].final_distance_m))).collect::<Vec<_>>(),
+    });
     serde_json::json!({
         "seeds": r.settings.seeds,
         "episodes": r.settings.episodes,
@@ -305,6 +368,7 @@ pub fn results_json(r: &Results) -> serde_json::Value {
             "scripted": summary(&r.scripted),
             "scripted_bearing": scripted_bearing,
         },
+        "taught": taught,
         "agent": {
             "decision_s": r.agent.decision_s(),
             "gamma": r.agent.gamma(),
@@ -474,6 +538,24 @@ pub fn figure7(r: &Results, path: &Path) -> Result<(), String> {
             .map_err(|e| e.to_string())?
             .label(thick)
             .legend(|(x, y)| PathElement::new([(x, y), (x + 18, y)], BLUE.stroke_width(3)));
+        // The taught agent, the same smoothing, thinner.
+        let taught: Vec<f64> = (0..n)
+            .map(|e| mean(r.taught.1.iter().map(|run| f(&run.episodes[e]))))
+            .collect();
+        chart
+            .draw_series(LineSeries::new(
+                smooth(&taught, w)
+                    .into_iter()
+                    .enumerate()
+                    .map(|(e, v)| ((e + 1) as f64, v)),
+                BLACK.stroke_width(2),
+            ))
+            .map_err(|e| e.to_string())?
+            .label(format!(
+                "IGMN taught by the bearing chaser in its first {} episodes (same average)",
+                r.taught.0.taught_episodes
+            ))
+            .legend(|(x, y)| PathElement::new([(x, y), (x + 18, y)], BLACK.stroke_width(2)));
         let hline = |v: f64| vec![(1.0, v), (n.max(2) as f64, v)];
         for (eps, name, col) in [
             (&r.random, "random policy", ORANGE),
@@ -799,6 +881,12 @@ pub fn report(r: &Results, fig7: &str, fig8: &str) -> String {
          | policy | ball–goal distance | time to goal | goals | outs |\n|---|---:|---:|---:|---:|\n",
         s.baseline_episodes
     ));
+    let taught_row = (
+        r.taught_last100(|e| e.final_distance_m),
+        r.taught_last100(|e| e.time_to_goal_s),
+        r.taught_last100(|e| e.goal as u8 as f64),
+        r.taught_last100(|e| e.out as u8 as f64),
+    );
     for (name, e) in [
         (format!("IGMN agent (last {k})"), None),
         ("random wheel speeds".to_string(), Some(&r.random)),
@@ -828,6 +916,15 @@ pub fn report(r: &Results, fig7: &str, fig8: &str) -> String {
             100.0 * o
         ));
     }
+    out.push_str(&format!(
+        "| IGMN agent taught by the bearing chaser in its first {} episodes (last {k}) | {:.2} m | \
+         {:.1} s | {:.1} % | {:.1} % |\n",
+        r.taught.0.taught_episodes,
+        taught_row.0,
+        taught_row.1,
+        100.0 * taught_row.2,
+        100.0 * taught_row.3
+    ));
     out.push_str(&format!(
         "\nVariants ({} seeds × {} episodes each; the last 50 episodes of each seed):\n\n\
          | variant | ball–goal distance | goals | units | µs per decision |\n|---|---:|---:|---:|---:|\n",
@@ -888,13 +985,22 @@ pub fn report(r: &Results, fig7: &str, fig8: &str) -> String {
          and {:.1} %: the agent is {} the chaser on distance and {} it on goals. The chaser \
          that also reads the goal's bearing, as our agent does, reaches {bearing_d:.2} m and \
          {:.1} % goals: what the bearing is worth to a hand-written rule, and how far the \
-         agent is from using it. docs/rl.md (\"Robot soccer\") gives what we tried.\n\n\
+         agent is from using it. Taught by that chaser in its first {} episodes (played by the \
+         chaser with a random action at probability ε, learned as the agent's own; a stated \
+         deviation, a teacher), the same agent ends at {:.2} m and {:.1} % goals over its last \
+         {k} episodes: {} the sonar chaser on distance and {} it on goals. docs/rl.md \
+         (\"Robot soccer\") gives what we tried.\n\n\
          ![soccer, Figure 7]({fig7})\n\n![soccer, Figure 8]({fig8})\n",
         100.0 * g,
         100.0 * chaser_g,
         if d < chaser_d { "ahead of" } else { "behind" },
         if g > chaser_g { "ahead of" } else { "behind" },
         100.0 * bearing_g,
+        r.taught.0.taught_episodes,
+        taught_row.0,
+        100.0 * taught_row.2,
+        if taught_row.0 < chaser_d { "ahead of" } else { "behind" },
+        if taught_row.2 > chaser_g { "ahead of" } else { "behind" },
     ));
     out
 }
