@@ -305,19 +305,27 @@ impl SonarChaser {
     }
 }
 
-impl Learner for SonarChaser {
-    fn start(&mut self, obs: &[f64]) -> Result<Vec<f64>, RlError> {
-        Ok(self.command(obs))
-    }
-    fn observe(
-        &mut self,
-        _obs: &[f64],
-        _action: &[f64],
-        step: &Step,
-    ) -> Result<Option<Vec<f64>>, RlError> {
-        Ok((!(step.terminal || step.truncated)).then(|| self.command(&step.observation)))
-    }
+/// [`Learner`] for a fixed policy whose `command(&self, obs)` gives the action for an
+/// observation: it learns nothing and acts on every observation until the episode ends.
+macro_rules! policy_learner {
+    ($($t:ty),*) => {$(
+        impl Learner for $t {
+            fn start(&mut self, obs: &[f64]) -> Result<Vec<f64>, RlError> {
+                Ok(self.command(obs))
+            }
+            fn observe(
+                &mut self,
+                _obs: &[f64],
+                _action: &[f64],
+                step: &Step,
+            ) -> Result<Option<Vec<f64>>, RlError> {
+                Ok((!(step.terminal || step.truncated)).then(|| self.command(&step.observation)))
+            }
+        }
+    )*};
 }
+
+policy_learner!(SonarChaser, BearingChaser);
 
 /// The gain of the bearing chaser the experiment reports (1/rad: a goal 1 rad to the side stops
 /// the inner wheel). Chosen from 0.5, 0.7, 0.85, 1, 1.2, 1.5, 2 and 4 on seeds 1000–1015, not
@@ -363,20 +371,6 @@ impl BearingChaser {
         } else {
             vec![v, v * (1.0 - slow)]
         }
-    }
-}
-
-impl Learner for BearingChaser {
-    fn start(&mut self, obs: &[f64]) -> Result<Vec<f64>, RlError> {
-        Ok(self.command(obs))
-    }
-    fn observe(
-        &mut self,
-        _obs: &[f64],
-        _action: &[f64],
-        step: &Step,
-    ) -> Result<Option<Vec<f64>>, RlError> {
-        Ok((!(step.terminal || step.truncated)).then(|| self.command(&step.observation)))
     }
 }
 

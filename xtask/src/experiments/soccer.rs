@@ -447,7 +447,8 @@ pub fn figure7(r: &Results, path: &Path) -> Result<(), String> {
             "(b) time until the ball hits the goal",
             "time (s), t_max = 300 s on failure",
             |e| e.time_to_goal_s,
-            420.0,
+            // Room above t_max for the legend.
+            480.0,
             (0.0, t_max),
             Some((65.0, 600, "paper: ≈ 65 s after episode 600")),
             "s",
