@@ -232,23 +232,10 @@ impl RandomPolicy {
             bounds,
         }
     }
-    fn draw(&mut self) -> Vec<f64> {
+    /// A new draw; the observation is ignored.
+    fn command(&mut self, _obs: &[f64]) -> Vec<f64> {
         let b = self.bounds.clone();
         b.iter().map(|(l, h)| self.rng.range(*l, *h)).collect()
-    }
-}
-
-impl Learner for RandomPolicy {
-    fn start(&mut self, _obs: &[f64]) -> Result<Vec<f64>, RlError> {
-        Ok(self.draw())
-    }
-    fn observe(
-        &mut self,
-        _obs: &[f64],
-        _action: &[f64],
-        step: &Step,
-    ) -> Result<Option<Vec<f64>>, RlError> {
-        Ok((!(step.terminal || step.truncated)).then(|| self.draw()))
     }
 }
 
@@ -305,8 +292,8 @@ impl SonarChaser {
     }
 }
 
-/// [`Learner`] for a fixed policy whose `command(&self, obs)` gives the action for an
-/// observation: it learns nothing and acts on every observation until the episode ends.
+/// [`Learner`] for a policy whose `command(obs)` gives the action for an observation: it
+/// learns nothing and acts on every observation until the episode ends.
 macro_rules! policy_learner {
     ($($t:ty),*) => {$(
         impl Learner for $t {
@@ -325,7 +312,7 @@ macro_rules! policy_learner {
     )*};
 }
 
-policy_learner!(SonarChaser, BearingChaser);
+policy_learner!(RandomPolicy, SonarChaser, BearingChaser);
 
 /// The gain of the bearing chaser the experiment reports (1/rad: a goal 1 rad to the side stops
 /// the inner wheel). Chosen from 0.5, 0.7, 0.85, 1, 1.2, 1.5, 2 and 4 on seeds 1000–1015, not
