@@ -105,9 +105,11 @@ fn mean(v: impl IntoIterator<Item = f64>) -> f64 {
 impl Results {
     /// Mean over the runs of a per-episode measure, per episode.
     pub fn curve(&self, f: impl Fn(&SoccerEpisode) -> f64) -> Vec<f64> {
-        (0..self.settings.episodes)
-            .map(|e| mean(self.runs.iter().map(|r| f(&r.episodes[e]))))
-            .collect()
+        curve_of(&self.runs, self.settings.episodes, f)
+    }
+    /// [`Results::curve`] of the taught agent.
+    pub fn taught_curve(&self, f: impl Fn(&SoccerEpisode) -> f64) -> Vec<f64> {
+        curve_of(&self.taught.1, self.settings.episodes, f)
     }
     /// Episodes counted as "the last 100" (fewer in a quick run).
     pub fn last_k(&self) -> usize {
@@ -153,6 +155,21 @@ impl Results {
         let d: u64 = self.runs.iter().map(|r| r.decisions).sum();
         self.runs.iter().map(|r| r.wall_s).sum::<f64>() * 1e6 / d.max(1) as f64
     }
+}
+
+/// Per episode (the first `n`), the mean of a measure over the runs.
+fn curve_of(runs: &[SoccerRun], n: usize, f: impl Fn(&SoccerEpisode) -> f64) -> Vec<f64> {
+    (0..n)
+        .map(|e| mean(runs.iter().map(|r| f(&r.episodes[e]))))
+        .collect()
+}
+
+/// Mean of a measure over the first `k` episodes of every run.
+fn first_k_of(runs: &[SoccerRun], k: usize, f: impl Fn(&SoccerEpisode) -> f64) -> f64 {
+    mean(
+        runs.iter()
+            .flat_map(|r| r.episodes[..k.min(r.episodes.len())].iter().map(&f)),
+    )
 }
 
 /// Mean of a measure over the last `k` episodes of every run.
@@ -302,17 +319,8 @@ pub fn results_json(r: &Results) -> serde_json::Value {
     let mut scripted_bearing = summary(&r.scripted_bearing);
     scripted_bearing["gain_per_rad"] = serde_json::json!(BEARING_CHASER_GAIN);
     let taught_window = |f: fn(&SoccerEpisode) -> f64, first: bool| {
-        let k = r.last_k();
-        if first {
-            mean(
-                r.taught
-                    .1
-                    .iter()
-                    .flat_map(|x| x.episodes[..k.min(x.episodes.len())].iter().map(f)),
-            )
-        } else {
-            r.taught_last100(f)
-        }
+        let pick = if first { first_k_of } else { last_k_of };
+        pick(&r.taught.1, r.last_k(), f)
     };
     let window = |first: bool| {
         serde_json::json!({
@@ -333,8 +341,8 @@ pub fn results_json(r: &Results) -> serde_json::Value {
         "last100": window(false),
         "units_mean": mean(r.taught.1.iter().map(|x| x.units_added as f64)),
         "wall_s_total": r.taught.2,
-        "goal_fraction_per_episode": (0..r.settings.episodes).map(|e| mean(r.taught.1.iter().map(|x| x.episodes[e].goal as u8 as f64))).collect::<Vec<_>>(),
-        "final_distance_m_per_episode": (0..r.settings.episodes).map(|e| mean(r.taught.1.iter().map(|x| x.episodes[e].final_distance_m))).collect::<Vec<_>>(),
+        "goal_fraction_per_episode": r.taught_curve(|e| e.goal as u8 as f64),
+        "final_distance_m_per_episode": r.taught_curve(|e| e.final_distance_m),
     });
     serde_json::json!({
         "seeds": r.settings.seeds,
@@ -540,9 +548,7 @@ pub fn figure7(r: &Results, path: &Path) -> Result<(), String> {
             .label(thick)
             .legend(|(x, y)| PathElement::new([(x, y), (x + 18, y)], BLUE.stroke_width(3)));
         // The taught agent, the same smoothing, thinner.
-        let taught: Vec<f64> = (0..n)
-            .map(|e| mean(r.taught.1.iter().map(|run| f(&run.episodes[e]))))
-            .collect();
+        let taught = r.taught_curve(f);
         chart
             .draw_series(LineSeries::new(
                 smooth(&taught, w)
