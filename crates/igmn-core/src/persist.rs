@@ -24,8 +24,10 @@ use crate::network::{Igmn, Stats};
 
 /// First bytes of every model file.
 pub(crate) const MAGIC: [u8; 8] = *b"IGMN-RS\0";
-/// Current file format version (5: the model's notes).
-pub const FORMAT_VERSION: u32 = 5;
+/// Current file format version (6: a δ per dimension in each region).
+pub const FORMAT_VERSION: u32 = 6;
+/// Format 5 (the model's notes; no per-dimension δ), still read.
+const FORMAT_V5: u32 = 5;
 /// Format 4 (initial spread, error regions, region δ, learning-rate floor; no notes), still
 /// read.
 const FORMAT_V4: u32 = 4;
@@ -45,11 +47,34 @@ struct ModelFile {
     notes: BTreeMap<String, String>,
 }
 
-/// Format 4: the current file without the notes.
+/// Format 5: the current file with [`ConfigV5`] (no per-dimension δ).
+#[derive(Deserialize)]
+#[cfg_attr(test, derive(Serialize))]
+struct ModelFileV5 {
+    config: ConfigV5,
+    components: Vec<Component>,
+    next_id: u64,
+    stats: Stats,
+    notes: BTreeMap<String, String>,
+}
+
+impl From<ModelFileV5> for ModelFile {
+    fn from(f: ModelFileV5) -> Self {
+        ModelFile {
+            config: f.config.into(),
+            components: f.components,
+            next_id: f.next_id,
+            stats: f.stats,
+            notes: f.notes,
+        }
+    }
+}
+
+/// Format 4: format 5 without the notes.
 #[derive(Deserialize)]
 #[cfg_attr(test, derive(Serialize))]
 struct ModelFileV4 {
-    config: IgmnConfig,
+    config: ConfigV5,
     components: Vec<Component>,
     next_id: u64,
     stats: Stats,
@@ -58,11 +83,84 @@ struct ModelFileV4 {
 impl From<ModelFileV4> for ModelFile {
     fn from(f: ModelFileV4) -> Self {
         ModelFile {
-            config: f.config,
+            config: f.config.into(),
             components: f.components,
             next_id: f.next_id,
             stats: f.stats,
             notes: BTreeMap::new(),
+        }
+    }
+}
+
+/// A region as formats 4 and 5 stored it (a region δ, no per-dimension δ).
+#[derive(Deserialize)]
+#[cfg_attr(test, derive(Serialize))]
+struct RegionV5 {
+    name: String,
+    min: Vec<f64>,
+    max: Vec<f64>,
+    labels: Vec<String>,
+    delta: Option<f64>,
+}
+
+impl From<RegionV5> for Region {
+    fn from(r: RegionV5) -> Self {
+        Region {
+            delta: r.delta,
+            ..Region::new(r.name, r.min, r.max).with_labels(r.labels)
+        }
+    }
+}
+
+/// The configuration as formats 4 and 5 stored it: [`IgmnConfig`] with [`RegionV5`]s.
+#[derive(Deserialize)]
+#[cfg_attr(test, derive(Serialize))]
+struct ConfigV5 {
+    regions: Vec<RegionV5>,
+    delta: f64,
+    spread: Spread,
+    novelty: Novelty,
+    reconstruction: Reconstruction,
+    error_regions: Vec<String>,
+    posterior: PosteriorForm,
+    removal: Removal,
+    v_min: Option<f64>,
+    sp_min: Option<f64>,
+    update_form: UpdateForm,
+    after_create: AfterCreate,
+    pd_loss: PdLoss,
+    raw_densities: bool,
+    engine: Engine,
+    kernel: Kernel,
+    parallelism: Parallelism,
+    refresh_every: u32,
+    variance_floor: f64,
+    recency: f64,
+}
+
+impl From<ConfigV5> for IgmnConfig {
+    fn from(c: ConfigV5) -> Self {
+        IgmnConfig {
+            regions: c.regions.into_iter().map(Region::from).collect(),
+            delta: c.delta,
+            spread: c.spread,
+            novelty: c.novelty,
+            reconstruction: c.reconstruction,
+            error_regions: c.error_regions,
+            posterior: c.posterior,
+            removal: c.removal,
+            v_min: c.v_min,
+            sp_min: c.sp_min,
+            update_form: c.update_form,
+            after_create: c.after_create,
+            pd_loss: c.pd_loss,
+            raw_densities: c.raw_densities,
+            engine: c.engine,
+            kernel: c.kernel,
+            parallelism: c.parallelism,
+            refresh_every: c.refresh_every,
+            variance_floor: c.variance_floor,
+            recency: c.recency,
         }
     }
 }
@@ -226,7 +324,7 @@ impl Igmn {
             return Err(corrupt("not an igmn-rs model (bad magic)"));
         }
         let version = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes"));
-        if ![FORMAT_V2, FORMAT_V3, FORMAT_V4, FORMAT_VERSION].contains(&version) {
+        if ![FORMAT_V2, FORMAT_V3, FORMAT_V4, FORMAT_V5, FORMAT_VERSION].contains(&version) {
             return Err(corrupt(format!(
                 "format version {version}, this build reads versions {FORMAT_V2} to {FORMAT_VERSION}"
             )));
@@ -255,6 +353,10 @@ impl Igmn {
             (f.into(), used)
         } else if version == FORMAT_V4 {
             let (f, used): (ModelFileV4, usize) =
+                bincode::serde::decode_from_slice(payload, cfg).map_err(decoding)?;
+            (f.into(), used)
+        } else if version == FORMAT_V5 {
+            let (f, used): (ModelFileV5, usize) =
                 bincode::serde::decode_from_slice(payload, cfg).map_err(decoding)?;
             (f.into(), used)
         } else {
@@ -423,13 +525,94 @@ mod tests {
             };
             bincode::serde::encode_to_vec(&old, std).unwrap()
         };
+        framed(version, &p)
+    }
+
+    /// A configuration as formats 4 and 5 store it (it must have no per-dimension δ).
+    fn v5_config(c: IgmnConfig) -> ConfigV5 {
+        ConfigV5 {
+            regions: c
+                .regions
+                .into_iter()
+                .map(|r| {
+                    assert!(r.deltas.is_empty());
+                    RegionV5 {
+                        name: r.name,
+                        min: r.min,
+                        max: r.max,
+                        labels: r.labels,
+                        delta: r.delta,
+                    }
+                })
+                .collect(),
+            delta: c.delta,
+            spread: c.spread,
+            novelty: c.novelty,
+            reconstruction: c.reconstruction,
+            error_regions: c.error_regions,
+            posterior: c.posterior,
+            removal: c.removal,
+            v_min: c.v_min,
+            sp_min: c.sp_min,
+            update_form: c.update_form,
+            after_create: c.after_create,
+            pd_loss: c.pd_loss,
+            raw_densities: c.raw_densities,
+            engine: c.engine,
+            kernel: c.kernel,
+            parallelism: c.parallelism,
+            refresh_every: c.refresh_every,
+            variance_floor: c.variance_floor,
+            recency: c.recency,
+        }
+    }
+
+    /// `payload` framed as a file of format `version`.
+    fn framed(version: u32, p: &[u8]) -> Vec<u8> {
         let mut out = Vec::new();
         out.extend_from_slice(&MAGIC);
         out.extend_from_slice(&version.to_le_bytes());
         out.extend_from_slice(&(p.len() as u64).to_le_bytes());
-        out.extend_from_slice(&p);
-        out.extend_from_slice(&fnv1a(&p).to_le_bytes());
+        out.extend_from_slice(p);
+        out.extend_from_slice(&fnv1a(p).to_le_bytes());
         out
+    }
+
+    #[test]
+    fn version_5_files_load_and_per_dimension_deltas_round_trip() {
+        let regions = vec![
+            Region::uniform("x", 2, 0.0, 1.0).with_delta(0.2),
+            Region::uniform("y", 1, 0.0, 1.0),
+        ];
+        let mut net = Igmn::new(IgmnConfig::new(regions.clone())).unwrap();
+        for t in 0..50 {
+            let x = t as f64 / 50.0;
+            net.learn(&[x, (x * 7.0).sin().abs(), x * x]).unwrap();
+        }
+        net.set_note("igmn.ignore", "id");
+        let plain = net.to_bytes().unwrap();
+        let payload = &plain[20..plain.len() - 8];
+        let (f, _): (ModelFile, usize) =
+            bincode::serde::decode_from_slice(payload, bincode::config::standard()).unwrap();
+        let v5 = ModelFileV5 {
+            config: v5_config(f.config),
+            components: f.components,
+            next_id: f.next_id,
+            stats: f.stats,
+            notes: f.notes,
+        };
+        let p = bincode::serde::encode_to_vec(&v5, bincode::config::standard()).unwrap();
+        let back = Igmn::from_bytes(&framed(FORMAT_V5, &p)).unwrap();
+        assert_eq!(back.to_bytes().unwrap(), plain);
+        assert_eq!(back.config().raw().regions, regions);
+        // A per-dimension δ survives save and load.
+        let mut fine = regions;
+        fine[0].deltas = vec![0.2, 0.05];
+        let mut net = Igmn::new(IgmnConfig::new(fine.clone())).unwrap();
+        net.learn(&[0.5, 0.5, 0.5]).unwrap();
+        let back = Igmn::from_bytes(&net.to_bytes().unwrap()).unwrap();
+        assert_eq!(back.config().raw().regions, fine);
+        assert_eq!(back, net);
     }
 
     #[test]
@@ -444,19 +627,13 @@ mod tests {
         let (f, _): (ModelFile, usize) =
             bincode::serde::decode_from_slice(payload, bincode::config::standard()).unwrap();
         let v4 = ModelFileV4 {
-            config: f.config,
+            config: v5_config(f.config),
             components: f.components,
             next_id: f.next_id,
             stats: f.stats,
         };
         let p = bincode::serde::encode_to_vec(&v4, bincode::config::standard()).unwrap();
-        let mut old = Vec::new();
-        old.extend_from_slice(&MAGIC);
-        old.extend_from_slice(&FORMAT_V4.to_le_bytes());
-        old.extend_from_slice(&(p.len() as u64).to_le_bytes());
-        old.extend_from_slice(&p);
-        old.extend_from_slice(&fnv1a(&p).to_le_bytes());
-        let back = Igmn::from_bytes(&old).unwrap();
+        let back = Igmn::from_bytes(&framed(FORMAT_V4, &p)).unwrap();
         assert!(back.notes().is_empty());
         assert_eq!(back.to_bytes().unwrap(), plain);
         net.set_note("igmn.ignore", "label,id");

@@ -53,6 +53,7 @@ proptest! {
         region_delta in prop_oneof![Just(None), (-6.0f64..0.0).prop_map(Some)],
         error_first in any::<bool>(),
         recency in prop_oneof![Just(0.0f64), 0.0f64..=0.5],
+        dim_deltas in any::<bool>(),
     ) {
         // Work per vector grows as K·D² with K up to about 2D; keep a case near 10⁸ flops.
         // Without removal K can reach n, so also keep n²·D² near 10⁹.
@@ -94,6 +95,10 @@ proptest! {
         };
         if let Some(ld) = region_delta {
             regions[0].delta = Some(10f64.powf(ld));
+        }
+        if dim_deltas {
+            // A δ of its own for every dimension of the first region, log-uniform in 10⁻⁶…1.
+            regions[0].deltas = (0..regions[0].dim()).map(|_| 10f64.powf(-6.0 * rng.uniform())).collect();
         }
         let spread = match spread_kind {
             0 => Spread::Range,

@@ -93,6 +93,11 @@ pub struct AgentConfig {
     /// The Q region's own δ (`None`: the network's): the Q values may need a finer initial
     /// spread than the state.
     pub q_delta: Option<f64>,
+    /// One δ per state value, each replacing the network's for its value (empty, the
+    /// default: the network's δ for all): a value that must be told apart more finely than
+    /// the others (a bearing beside sonar ranges) gets a finer initial spread.
+    #[serde(default)]
+    pub state_deltas: Vec<f64>,
     /// The network's learning rule (δ, spread, novelty test and the regions whose error it
     /// measures, removal, floors …); its regions are replaced by `state`, `action` and `q`.
     pub network: IgmnConfig,
@@ -126,6 +131,7 @@ impl AgentConfig {
             action,
             q,
             q_delta: None,
+            state_deltas: Vec::new(),
             network: IgmnConfig::classic(Vec::new()).removal(Removal::Off),
             gamma,
             target: Target::Sarsa,
@@ -220,6 +226,9 @@ impl AgentConfig {
         if self.n_step == 0 {
             return bad("n-step returns need at least one step");
         }
+        if !self.state_deltas.is_empty() && self.state_deltas.len() != self.state.len() {
+            return bad("the state's δ needs one value per state value (or none)");
+        }
         if let Some(h) = self.exploration_halflife
             && !(h > 0.0 && h.is_finite())
         {
@@ -274,7 +283,7 @@ impl AgentConfig {
         };
         IgmnConfig {
             regions: vec![
-                region("state", &self.state),
+                region("state", &self.state).with_deltas(self.state_deltas.clone()),
                 region("action", &self.action),
                 Region {
                     delta: self.q_delta,
@@ -901,6 +910,26 @@ impl From<IgmnError> for RlError {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_state_values_own_delta_sets_its_initial_spread() {
+        let cfg = AgentConfig::new(
+            vec![(0.0, 2.0), (-1.0, 1.0)],
+            vec![(-1.0, 1.0)],
+            (0.0, 4.0),
+            0.9,
+        )
+        .delta(0.1);
+        let mut fine = cfg.clone();
+        fine.state_deltas = vec![0.1, 0.01];
+        // σ_ini = δ·range: state 0.1·2 and 0.01·2, action 0.1·2, Q 0.1·4.
+        let agent = IgmnAgent::new(fine).unwrap();
+        let sigma = agent.network().config().sigma_ini().to_vec();
+        assert_eq!(sigma, [0.2, 0.02, 0.2, 0.4]);
+        let mut bad = cfg;
+        bad.state_deltas = vec![0.1];
+        assert!(matches!(IgmnAgent::new(bad), Err(RlError::Config(_))));
+    }
 
     #[test]
     fn cholesky_reproduces_the_matrix_and_argmax_ignores_nan() {

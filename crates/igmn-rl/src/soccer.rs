@@ -422,6 +422,9 @@ pub struct IgmnSoccer {
     /// The agent also sees the goal's bearing ([`SoccerTask::goal_bearing`], domain ±π; a
     /// stated deviation: seen in [`IgmnSoccer::ours`], off in the paper's agent and our first).
     pub goal_bearing: Option<GoalBearing>,
+    /// The goal bearing's own δ (`None`: the network's): σ_ini of the bearing is δ·2π, so the
+    /// network's δ of 0.2 gives 1.26 rad, wider than the steering the goal needs.
+    pub bearing_delta: Option<f64>,
 }
 
 impl Default for IgmnSoccer {
@@ -465,6 +468,7 @@ impl IgmnSoccer {
             taught_episodes: 0,
             exploration_seed: None,
             goal_bearing: Some(GoalBearing::Seen),
+            bearing_delta: None,
         };
         s.shaping = s.still_kappa();
         s
@@ -497,6 +501,7 @@ impl IgmnSoccer {
             n_step: 1,
             shaping: 0.0,
             goal_bearing: None,
+            bearing_delta: None,
             ..IgmnSoccer::ours()
         }
     }
@@ -524,6 +529,7 @@ impl IgmnSoccer {
             n_step: 1,
             shaping: 0.0,
             goal_bearing: None,
+            bearing_delta: None,
             ..IgmnSoccer::ours()
         }
     }
@@ -557,6 +563,11 @@ impl IgmnSoccer {
             .seed(seed);
         cfg.n_step = self.n_step;
         cfg.q_delta = self.q_delta;
+        if let (Some(d), Some(_)) = (self.bearing_delta, task.goal_bearing) {
+            let mut deltas = vec![self.network.delta; cfg.state.len()];
+            *deltas.last_mut().expect("the bearing's domain") = d;
+            cfg.state_deltas = deltas;
+        }
         cfg.exploration_halflife = self.exploration_halflife;
         let exploration = Exploration::EpsilonGreedy(self.epsilon);
         match &self.actions {

@@ -82,8 +82,22 @@ impl IgmnConfig {
                 }
                 None => self.delta,
             };
+            if !r.deltas.is_empty() && r.deltas.len() != r.dim() {
+                return Err(IgmnError::DimensionMismatch {
+                    expected: r.dim(),
+                    got: r.deltas.len(),
+                });
+            }
+            for &d in &r.deltas {
+                positive(
+                    "region delta",
+                    d,
+                    "a dimension's δ must be positive and finite",
+                )?;
+            }
             let start = offsets[k];
             for (i, &width) in range.iter().enumerate().skip(start).take(r.dim()) {
+                let delta = r.deltas.get(i - start).copied().unwrap_or(delta);
                 let s = initial_spread(&self.spread, delta, width, i);
                 if !(s > 0.0 && (s * s).is_finite() && s * s > 0.0) {
                     return Err(IgmnError::InvalidParameter {
@@ -425,6 +439,40 @@ mod tests {
         assert!(matches!(
             base.clone().spread(Spread::DataStd(vec![1.0, 0.0])).check(),
             Err(IgmnError::InvalidParameter { name: "spread", .. })
+        ));
+    }
+
+    #[test]
+    fn a_dimensions_own_delta_replaces_the_regions_and_the_networks() {
+        let regions = vec![
+            Region::uniform("s", 3, 0.0, 2.0).with_deltas(vec![0.1, 0.01, 0.1]),
+            Region::uniform("y", 1, 0.0, 4.0).with_delta(0.5),
+        ];
+        let base = IgmnConfig::classic(regions).delta(0.1);
+        // σ = δ_i·range: 0.1·2, 0.01·2, 0.1·2, then y's region δ 0.5·4.
+        let c = base.clone().check().unwrap();
+        assert_eq!(c.sigma_ini(), &[0.2, 0.02, 0.2, 2.0]);
+        // A dimension's δ also wins over its region's δ.
+        let mut r = base.clone();
+        r.regions[0].delta = Some(0.4);
+        assert_eq!(r.check().unwrap().sigma_ini(), &[0.2, 0.02, 0.2, 2.0]);
+        let mut bad = base.clone();
+        bad.regions[0].deltas = vec![0.1, 0.1];
+        assert_eq!(
+            bad.check(),
+            Err(IgmnError::DimensionMismatch {
+                expected: 3,
+                got: 2
+            })
+        );
+        let mut bad = base;
+        bad.regions[0].deltas = vec![0.1, f64::NAN, 0.1];
+        assert!(matches!(
+            bad.check(),
+            Err(IgmnError::InvalidParameter {
+                name: "region delta",
+                ..
+            })
         ));
     }
 

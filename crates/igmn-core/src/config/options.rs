@@ -21,6 +21,12 @@ pub struct Region {
     /// may need a finer initial spread than the sensors.
     #[serde(default)]
     pub delta: Option<f64>,
+    /// One δ per dimension, each replacing the region's δ (and the network's) for its own
+    /// dimension; empty (the default) gives every dimension the region's δ. A value that must
+    /// be told apart more finely than the others of its region (a bearing beside sonar ranges)
+    /// gets a finer initial spread.
+    #[serde(default)]
+    pub deltas: Vec<f64>,
 }
 
 impl Region {
@@ -32,6 +38,7 @@ impl Region {
             max,
             labels: Vec::new(),
             delta: None,
+            deltas: Vec::new(),
         }
     }
 
@@ -44,6 +51,12 @@ impl Region {
     /// The same region with its own δ (see [`Region::delta`]).
     pub fn with_delta(mut self, delta: f64) -> Self {
         self.delta = Some(delta);
+        self
+    }
+
+    /// The same region with one δ per dimension (see [`Region::deltas`]).
+    pub fn with_deltas(mut self, deltas: Vec<f64>) -> Self {
+        self.deltas = deltas;
         self
     }
 
