@@ -439,10 +439,11 @@ impl IgmnSoccer {
     /// episodes, 10-step SARSA returns — deciding every 0.5 s with γ = 0.9 per second, with
     /// potential-based shaping whose potential is the value of standing still
     /// ([`IgmnSoccer::still_kappa`]: κ = 9.74 s), seeing the goal's bearing beside the sonars
-    /// ([`GoalBearing::Seen`]). Its network uses the χ² test (β = 0.001; 0.01 until the
-    /// bearing: as good on 16 probe seeds with a third fewer units, docs/rl.md) with δ = 0.2:
-    /// with the preset's Q error over the 8 sonars it added 3,187 units in 20 episodes
-    /// (measured), and a decision then costs 13 ms.
+    /// ([`GoalBearing::Seen`]) with a δ of its own of 0.05 (σ_ini 0.31 rad, against 1.26 at
+    /// the network's δ; since 2026-12-24, docs/rl.md). Its network uses the χ² test (β =
+    /// 0.0001 since the bearing's δ, which with β = 0.001 made half again as many units;
+    /// 0.01 until the bearing) with δ = 0.2: with the preset's Q error over the 8 sonars it
+    /// added 3,187 units in 20 episodes (measured), and a decision then costs 13 ms.
     pub fn ours() -> Self {
         let mut s = IgmnSoccer {
             decision_steps: 10,
@@ -450,7 +451,7 @@ impl IgmnSoccer {
             network: IgmnConfig::classic(Vec::new())
                 .removal(igmn_core::Removal::Off)
                 .delta(0.2)
-                .novelty(Novelty::ChiSquare { beta: 0.001 }),
+                .novelty(Novelty::ChiSquare { beta: 0.0001 }),
             actions: SoccerActions::Search {
                 levels: 3,
                 refine: 2,
@@ -468,7 +469,7 @@ impl IgmnSoccer {
             taught_episodes: 0,
             exploration_seed: None,
             goal_bearing: Some(GoalBearing::Seen),
-            bearing_delta: None,
+            bearing_delta: Some(0.05),
         };
         s.shaping = s.still_kappa();
         s

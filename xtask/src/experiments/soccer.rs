@@ -241,7 +241,7 @@ pub fn run(quick: bool) -> Result<Results, String> {
             IgmnSoccer::first_reading(),
         ),
         (
-            "ours seeing the sonars only (the paper's state, no goal bearing; β 0.001)",
+            "ours seeing the sonars only (the paper's state, no goal bearing)",
             IgmnSoccer {
                 goal_bearing: None,
                 ..agent.clone()
@@ -255,7 +255,7 @@ pub fn run(quick: bool) -> Result<Results, String> {
             },
         ),
         (
-            "ours with κ = 60 s (the shaping before 2026-12-20's standing-still potential; with the bearing, β 0.001)",
+            "ours with κ = 60 s (the shaping before 2026-12-20's standing-still potential; with the bearing)",
             IgmnSoccer {
                 shaping: 60.0,
                 ..agent.clone()
@@ -765,7 +765,7 @@ pub fn report(r: &Results, fig7: &str, fig8: &str) -> String {
          returns, a decision every {:.2} s with γ = {} per second ({:.3} per decision), \
          potential-based shaping with κ = {:.2} s, the potential of standing still (a stated \
          deviation from eq. 7: it keeps eq. 7's optimal policy; a decision in which nothing \
-         moves then earns 0){}, δ = {} with the χ² novelty test ({}) — the paper preset's Q error over \
+         moves then earns 0){}, δ = {}{} with the χ² novelty test ({}) — the paper preset's Q error over \
          the 8 sonars adds thousands of units within 20 episodes. The paper's agent is the \
          first variant below.\n\n\
          | number | paper | ours | note |\n|---|---:|---:|---|\n",
@@ -803,6 +803,15 @@ pub fn report(r: &Results, fig7: &str, fig8: &str) -> String {
             None => "",
         },
         a.network.delta,
+        match (a.bearing_delta, a.goal_bearing) {
+            (Some(d), Some(_)) => format!(
+                " (the bearing's own δ {d}: σ_ini {:.2} rad, against {:.2} at δ {})",
+                d * std::f64::consts::TAU,
+                a.network.delta * std::f64::consts::TAU,
+                a.network.delta
+            ),
+            _ => String::new(),
+        },
         match a.network.novelty {
             igmn_core::Novelty::ChiSquare { beta } => format!("β = {beta}"),
             other => format!("{other:?}"),
