@@ -150,7 +150,7 @@ const EXPERIMENTS: &[Experiment] = &[
     Experiment {
         name: "soccer",
         about: "robot soccer: lead the ball into the goal from 8 sonars and the goal's bearing, 30 seeds x 1000 episodes, and as many taught by the bearing chaser (paper Figs. 7-8)",
-        full_s: 2100,
+        full_s: 2400,
         quick_s: 7,
         run: soccer,
     },

@@ -387,6 +387,7 @@ pub fn results_json(r: &Results) -> serde_json::Value {
             "n_step": r.agent.n_step,
             "shaping_kappa_s": r.agent.shaping,
             "goal_bearing": format!("{:?}", r.agent.goal_bearing),
+            "bearing_delta": r.agent.bearing_delta,
             "actions": format!("{:?}", r.agent.actions),
             "q_domain": [r.agent.q.0, r.agent.q.1],
         },
