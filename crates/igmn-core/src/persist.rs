@@ -138,30 +138,42 @@ struct ConfigV5 {
     recency: f64,
 }
 
+/// `$ty` built from `$c`, a configuration of formats 4–6, with `$regions` as its regions and
+/// every other field moved over: formats 4, 5 and 6 differ in their regions only.
+macro_rules! config_with_regions {
+    ($ty:ident, $c:ident, $regions:expr) => {
+        $ty {
+            regions: $regions,
+            delta: $c.delta,
+            spread: $c.spread,
+            novelty: $c.novelty,
+            reconstruction: $c.reconstruction,
+            error_regions: $c.error_regions,
+            posterior: $c.posterior,
+            removal: $c.removal,
+            v_min: $c.v_min,
+            sp_min: $c.sp_min,
+            update_form: $c.update_form,
+            after_create: $c.after_create,
+            pd_loss: $c.pd_loss,
+            raw_densities: $c.raw_densities,
+            engine: $c.engine,
+            kernel: $c.kernel,
+            parallelism: $c.parallelism,
+            refresh_every: $c.refresh_every,
+            variance_floor: $c.variance_floor,
+            recency: $c.recency,
+        }
+    };
+}
+
 impl From<ConfigV5> for IgmnConfig {
     fn from(c: ConfigV5) -> Self {
-        IgmnConfig {
-            regions: c.regions.into_iter().map(Region::from).collect(),
-            delta: c.delta,
-            spread: c.spread,
-            novelty: c.novelty,
-            reconstruction: c.reconstruction,
-            error_regions: c.error_regions,
-            posterior: c.posterior,
-            removal: c.removal,
-            v_min: c.v_min,
-            sp_min: c.sp_min,
-            update_form: c.update_form,
-            after_create: c.after_create,
-            pd_loss: c.pd_loss,
-            raw_densities: c.raw_densities,
-            engine: c.engine,
-            kernel: c.kernel,
-            parallelism: c.parallelism,
-            refresh_every: c.refresh_every,
-            variance_floor: c.variance_floor,
-            recency: c.recency,
-        }
+        config_with_regions!(
+            IgmnConfig,
+            c,
+            c.regions.into_iter().map(Region::from).collect()
+        )
     }
 }
 
@@ -530,9 +542,10 @@ mod tests {
 
     /// A configuration as formats 4 and 5 store it (it must have no per-dimension δ).
     fn v5_config(c: IgmnConfig) -> ConfigV5 {
-        ConfigV5 {
-            regions: c
-                .regions
+        config_with_regions!(
+            ConfigV5,
+            c,
+            c.regions
                 .into_iter()
                 .map(|r| {
                     assert!(r.deltas.is_empty());
@@ -544,27 +557,8 @@ mod tests {
                         delta: r.delta,
                     }
                 })
-                .collect(),
-            delta: c.delta,
-            spread: c.spread,
-            novelty: c.novelty,
-            reconstruction: c.reconstruction,
-            error_regions: c.error_regions,
-            posterior: c.posterior,
-            removal: c.removal,
-            v_min: c.v_min,
-            sp_min: c.sp_min,
-            update_form: c.update_form,
-            after_create: c.after_create,
-            pd_loss: c.pd_loss,
-            raw_densities: c.raw_densities,
-            engine: c.engine,
-            kernel: c.kernel,
-            parallelism: c.parallelism,
-            refresh_every: c.refresh_every,
-            variance_floor: c.variance_floor,
-            recency: c.recency,
-        }
+                .collect()
+        )
     }
 
     /// `payload` framed as a file of format `version`.
