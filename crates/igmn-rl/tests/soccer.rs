@@ -94,7 +94,7 @@ fn presets() -> [igmn_rl::soccer::IgmnSoccer; 3] {
 /// score within a CI budget (docs/rl.md, "Robot soccer"), so this checks weaker, honest
 /// signals: a run is bit-identical for a seed, the tamed novelty test adds far fewer units
 /// than decisions (the paper's settings add one every ~3; the headline agent, seeing the
-/// goal's bearing, one every 30 in these first three episodes of seed 3, when it creates
+/// goal's bearing with its own δ, one every 18 in these first three episodes of seed 3, when it creates
 /// most), and every episode's measures are consistent.
 #[test]
 fn a_short_soccer_run_is_deterministic_and_adds_few_units() {
