@@ -425,6 +425,9 @@ pub struct IgmnSoccer {
     /// The goal bearing's own δ (`None`: the network's): σ_ini of the bearing is δ·2π, so the
     /// network's δ of 0.2 gives 1.26 rad, wider than the steering the goal needs.
     pub bearing_delta: Option<f64>,
+    /// Each sonar's own δ, in the sensors' order (+90° … −90°; empty, every preset: the
+    /// network's δ for all eight).
+    pub sonar_deltas: Vec<f64>,
 }
 
 impl Default for IgmnSoccer {
@@ -470,6 +473,7 @@ impl IgmnSoccer {
             exploration_seed: None,
             goal_bearing: Some(GoalBearing::Seen),
             bearing_delta: Some(0.05),
+            sonar_deltas: Vec::new(),
         };
         s.shaping = s.still_kappa();
         s
@@ -564,9 +568,23 @@ impl IgmnSoccer {
             .seed(seed);
         cfg.n_step = self.n_step;
         cfg.q_delta = self.q_delta;
-        if let (Some(d), Some(_)) = (self.bearing_delta, task.goal_bearing) {
+        let sonars = task.game.observation_dim();
+        if !self.sonar_deltas.is_empty() && self.sonar_deltas.len() != sonars {
+            return Err(RlError::Dimension {
+                what: "sonar deltas",
+                expected: sonars,
+                got: self.sonar_deltas.len(),
+            });
+        }
+        let bearing = self.bearing_delta.filter(|_| task.goal_bearing.is_some());
+        if bearing.is_some() || !self.sonar_deltas.is_empty() {
             let mut deltas = vec![self.network.delta; cfg.state.len()];
-            *deltas.last_mut().expect("the bearing's domain") = d;
+            for (d, s) in deltas.iter_mut().zip(&self.sonar_deltas) {
+                *d = *s;
+            }
+            if let (Some(d), Some(_)) = (bearing, task.goal_bearing) {
+                *deltas.last_mut().expect("the bearing's domain") = d;
+            }
             cfg.state_deltas = deltas;
         }
         cfg.exploration_halflife = self.exploration_halflife;
