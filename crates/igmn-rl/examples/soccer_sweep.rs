@@ -66,10 +66,7 @@ fn main() {
         s.bearing_delta = Some(v);
     }
     if let Some(v) = env("SONAR_DELTAS") {
-        s.sonar_deltas = v
-            .split(',')
-            .map(|x| x.parse().expect("numeric"))
-            .collect();
+        s.sonar_deltas = v.split(',').map(|x| x.parse().expect("numeric")).collect();
     }
     if let Some(v) = num("Q_LO") {
         s.q.0 = v;
