@@ -142,6 +142,7 @@ fn log2_below(x: f64) -> f64 {
 }
 
 /// λ_tt checked positive.
+#[inline]
 fn target_precision(ltt: f64) -> Result<f64> {
     if ltt > 0.0 && ltt.is_finite() {
         Ok(ltt)
@@ -595,7 +596,10 @@ impl ScalarFamily {
         // by bound (the usual case).
         let lowest = parts.iter().map(|&(p, _, _)| key[p]).max();
         if lowest.is_none_or(|lo| rank(lo) < SORTED) {
-            parts.sort_unstable_by_key(|&(p, _, _)| key[p]);
+            // Those of the first loop come in this order already.
+            if !parts.is_sorted_by_key(|&(p, _, _)| key[p]) {
+                parts.sort_unstable_by_key(|&(p, _, _)| key[p]);
+            }
             return;
         }
         parts.sort_unstable_by_key(|&(p, _, _)| {
