@@ -409,6 +409,11 @@ proptest! {
             let want = net.recall_mean(&["r0", "r1"], &given, &["q"]).unwrap()[0];
             let got = family.recall(&net, &vv).unwrap();
             prop_assert!((want - got).abs() <= 1e-8 * want.abs().max(1.0), "{want} vs {got}");
+            // The candidate's density: the mixture's marginal over everything but q.
+            let (again, log_p) = family.recall_with_density(&net, &vv).unwrap();
+            prop_assert_eq!(again.to_bits(), got.to_bits());
+            let want_p = net.log_likelihood_given(&["r0", "r1"], &given).unwrap();
+            prop_assert!((want_p - log_p).abs() <= 1e-8 * want_p.abs().max(1.0), "{want_p} vs {log_p}");
         }
         net.learn(z).unwrap();
         prop_assert_eq!(family.recall(&net, &z[cuts[varying]..cuts[varying + 1]]), Err(IgmnError::StalePlan));

@@ -13,7 +13,8 @@
 //! `IgmnSoccer::taught_episodes`), `BEARING=0` (the agent sees the sonars only, not the goal's
 //! bearing, `IgmnSoccer::goal_bearing`; `BEARING=odometry`: the bearing from dead reckoning),
 //! `BEARING_DELTA` (the bearing's own δ, `IgmnSoccer::bearing_delta`), `SONAR_DELTAS` (eight
-//! comma-separated δ, one per sonar, `IgmnSoccer::sonar_deltas`).
+//! comma-separated δ, one per sonar, `IgmnSoccer::sonar_deltas`), `SUPPORT` (the search's
+//! preference for known actions, `IgmnSoccer::support`).
 //! With `PER_SEED` set it prints each seed's last 50 episodes
 //! and its goals per 100 episodes too; with `CHASER` set it runs the sonar chaser on the
 //! placements of the last 50 episodes instead. `PLACEMENTS=p` gives every run the ball
@@ -64,6 +65,9 @@ fn main() {
     }
     if let Some(v) = num("BEARING_DELTA") {
         s.bearing_delta = Some(v);
+    }
+    if let Some(v) = num("SUPPORT") {
+        s.support = v;
     }
     if let Some(v) = env("SONAR_DELTAS") {
         s.sonar_deltas = v.split(',').map(|x| x.parse().expect("numeric")).collect();

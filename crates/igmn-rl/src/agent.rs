@@ -121,6 +121,13 @@ pub struct AgentConfig {
     /// (s_t, a_t) is Σ_{k<n} γ^k r_{t+k} + γ^n Q̂(s_{t+n}, a_{t+n}), learned n steps late (each
     /// transition still learned once). Through the episode harness only ([`crate::Learner`]).
     pub n_step: usize,
+    /// The search's preference for actions the model knows at the state (0, the default:
+    /// none): its greedy choice maximises Q̂(s, a) + `support`·ln p(s, a), p the mixture's
+    /// density of (s, a) ([`igmn_core::ScalarFamily::recall_with_density`]), so that an
+    /// action whose Q̂ is extrapolated far from any component must look that much better to be
+    /// chosen. The TD targets use Q̂ alone. [`Actions::Search`] only.
+    #[serde(default)]
+    pub support: f64,
 }
 
 impl AgentConfig {
@@ -137,6 +144,7 @@ impl AgentConfig {
             target: Target::Sarsa,
             actions: Actions::Continuous,
             min_exploration: 0.0,
+            support: 0.0,
             q_max: QMax::Global,
             seed: 0,
             exploration_halflife: None,
@@ -247,6 +255,9 @@ impl AgentConfig {
         }
         if !(self.min_exploration >= 0.0 && self.min_exploration.is_finite()) {
             return bad("the exploration floor must be finite and ≥ 0");
+        }
+        if !(self.support >= 0.0 && self.support.is_finite()) {
+            return bad("the preference for known actions must be finite and ≥ 0");
         }
         if let Actions::Discrete {
             levels,
@@ -458,6 +469,28 @@ impl IgmnAgent {
             .collect()
     }
 
+    /// Q̂ of candidate actions and the search's score of each: Q̂ itself, or with
+    /// [`AgentConfig::support`] Q̂ + support·ln p(s, a).
+    fn scored_with(
+        &self,
+        family: &igmn_core::ScalarFamily,
+        actions: &[Vec<f64>],
+    ) -> Result<(Vec<f64>, Vec<f64>), RlError> {
+        let lambda = self.cfg.support;
+        if lambda == 0.0 {
+            let q = self.q_with(family, actions)?;
+            return Ok((q.clone(), q));
+        }
+        let mut q = Vec::with_capacity(actions.len());
+        let mut score = Vec::with_capacity(actions.len());
+        for a in actions {
+            let (v, log_p) = family.recall_with_density(&self.net, a)?;
+            q.push(v);
+            score.push(v + lambda * log_p);
+        }
+        Ok((q, score))
+    }
+
     /// The search of [`Actions::Search`]: every candidate evaluated, in order (the grid, then
     /// the refinements), with its Q̂. The best is the first of largest Q̂.
     fn search(&self, s: &[f64], levels: usize, refine: usize) -> Result<Search, RlError> {
@@ -481,11 +514,11 @@ impl IgmnAgent {
         }
         if self.net.is_empty() {
             let q = vec![0.0; cands.len()];
-            return Ok((cands, q, None));
+            return Ok((cands, q.clone(), q, None));
         }
         // One family for every candidate of this decision.
         let family = self.family(s)?;
-        let mut q = self.q_with(&family, &cands)?;
+        let (mut q, mut score) = self.scored_with(&family, &cands)?;
         let steps: Vec<f64> = bounds
             .iter()
             .map(|(lo, hi)| (hi - lo) / (levels - 1) as f64)
@@ -493,7 +526,7 @@ impl IgmnAgent {
         for round in 1..=refine {
             let h = 0.5f64.powi(round as i32);
             for i in 0..na {
-                let best = cands[argmax(&q)].clone();
+                let best = cands[argmax(&score)].clone();
                 let mut more = Vec::with_capacity(2);
                 for sign in [-1.0, 1.0] {
                     let mut c = best.clone();
@@ -502,12 +535,13 @@ impl IgmnAgent {
                         more.push(c);
                     }
                 }
-                let qm = self.q_with(&family, &more)?;
+                let (qm, sm) = self.scored_with(&family, &more)?;
                 cands.extend(more);
                 q.extend(qm);
+                score.extend(sm);
             }
         }
-        Ok((cands, q, Some(family)))
+        Ok((cands, q, score, Some(family)))
     }
 
     /// Components added so far (the paper's "units added during learning").
@@ -597,8 +631,8 @@ impl IgmnAgent {
             }
             Actions::Search { levels, refine, .. } => {
                 self.check("state", s, self.cfg.state.len())?;
-                let (c, q, _) = self.search(s, *levels, *refine)?;
-                Ok(c[argmax(&q)].clone())
+                let (c, _, score, _) = self.search(s, *levels, *refine)?;
+                Ok(c[argmax(&score)].clone())
             }
         }
     }
@@ -634,11 +668,11 @@ impl IgmnAgent {
                 refine,
                 exploration,
             } => {
-                let (mut cands, mut q, family) = self.search(s, levels, refine)?;
+                let (mut cands, mut q, score, family) = self.search(s, levels, refine)?;
                 let pick = match self.exploration_now(exploration) {
                     Exploration::EpsilonGreedy(eps) if self.rng.uniform() < eps => None,
-                    Exploration::EpsilonGreedy(_) => Some(argmax(&q)),
-                    Exploration::Softmax(tau) => Some(self.softmax_pick(&q, tau)),
+                    Exploration::EpsilonGreedy(_) => Some(argmax(&score)),
+                    Exploration::Softmax(tau) => Some(self.softmax_pick(&score, tau)),
                 };
                 let a: Vec<f64> = match pick {
                     Some(k) => cands[k].clone(),
@@ -868,9 +902,15 @@ impl IgmnAgent {
     }
 }
 
-/// A search's candidates, their Q̂, and the family they were recalled through (`None` for an
-/// empty model).
-type Search = (Vec<Vec<f64>>, Vec<f64>, Option<igmn_core::ScalarFamily>);
+/// A search's candidates, their Q̂, their scores (Q̂, plus the preference for known actions
+/// when [`AgentConfig::support`] is set), and the family they were recalled through (`None`
+/// for an empty model).
+type Search = (
+    Vec<Vec<f64>>,
+    Vec<f64>,
+    Vec<f64>,
+    Option<igmn_core::ScalarFamily>,
+);
 
 /// Index of the largest value (the first on ties; NaN never wins).
 fn argmax(v: &[f64]) -> usize {
@@ -928,6 +968,45 @@ mod tests {
         assert_eq!(sigma, [0.2, 0.02, 0.2, 0.4]);
         let mut bad = cfg;
         bad.state_deltas = vec![0.1];
+        assert!(matches!(IgmnAgent::new(bad), Err(RlError::Config(_))));
+    }
+
+    #[test]
+    fn a_preference_for_known_actions_keeps_the_search_near_the_data() {
+        // Actions only in [0.2, 0.4], with Q = 1 + a: one linear model, whose extrapolation
+        // puts the largest Q̂ at the bound a = 1, where nothing was seen.
+        let cfg = AgentConfig::new(vec![(0.0, 1.0)], vec![(-1.0, 1.0)], (-2.0, 2.0), 0.9)
+            .network(
+                IgmnConfig::classic(Vec::new())
+                    .removal(Removal::Off)
+                    .delta(0.2)
+                    .novelty(Novelty::ChiSquare { beta: 1e-6 }),
+            )
+            .actions(Actions::Search {
+                levels: 3,
+                refine: 2,
+                exploration: Exploration::EpsilonGreedy(0.0),
+            });
+        let learned = |support: f64| {
+            let mut c = cfg.clone();
+            c.support = support;
+            let mut agent = IgmnAgent::new(c).unwrap();
+            for i in 0..200 {
+                let s = (i % 10) as f64 / 10.0;
+                let a = 0.2 + 0.2 * ((i * 7) % 11) as f64 / 10.0;
+                agent.learn(&[s], &[a], 1.0 + a, Next::Terminal).unwrap();
+            }
+            agent
+        };
+        let plain = learned(0.0).greedy(&[0.5]).unwrap()[0];
+        assert_eq!(plain, 1.0, "Q̂ alone: the extrapolated bound");
+        // With a preference of 0.1 per nat: the grid (−1, 0, 1) then ±0.5, ±0.25 settle on
+        // 0.25, inside the data (the score's maximum lies at 0.3 + σ²/0.1 ≈ 0.33 for the
+        // actions' σ ≈ 0.06).
+        let known = learned(0.1).greedy(&[0.5]).unwrap()[0];
+        assert!((0.2..=0.4).contains(&known), "{known}");
+        let mut bad = cfg;
+        bad.support = -1.0;
         assert!(matches!(IgmnAgent::new(bad), Err(RlError::Config(_))));
     }
 

@@ -428,6 +428,9 @@ pub struct IgmnSoccer {
     /// Each sonar's own δ, in the sensors' order (+90° … −90°; empty, every preset: the
     /// network's δ for all eight).
     pub sonar_deltas: Vec<f64>,
+    /// The search's preference for actions the model knows ([`AgentConfig::support`]; 0,
+    /// every preset: none).
+    pub support: f64,
 }
 
 impl Default for IgmnSoccer {
@@ -474,6 +477,7 @@ impl IgmnSoccer {
             goal_bearing: Some(GoalBearing::Seen),
             bearing_delta: Some(0.05),
             sonar_deltas: Vec::new(),
+            support: 0.0,
         };
         s.shaping = s.still_kappa();
         s
@@ -568,6 +572,7 @@ impl IgmnSoccer {
             .seed(seed);
         cfg.n_step = self.n_step;
         cfg.q_delta = self.q_delta;
+        cfg.support = self.support;
         let sonars = task.game.observation_dim();
         if !self.sonar_deltas.is_empty() && self.sonar_deltas.len() != sonars {
             return Err(RlError::Dimension {

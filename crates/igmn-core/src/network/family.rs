@@ -478,6 +478,35 @@ impl ScalarFamily {
     /// depend on how many were prepared (test
     /// `a_lazy_recall_gives_the_bits_of_one_that_prepared_every_component`).
     pub fn recall(&self, net: &Igmn, varying_values: &[f64]) -> Result<f64> {
+        Ok(self.recall_with_density(net, varying_values)?.0)
+    }
+
+    /// [`ScalarFamily::recall`] and the natural logarithm of the mixture's density of the
+    /// candidate's fixed and varying values together, ln p(x) = ln Σ_j p(j)·N(x; μ_x,j, C_xx,j)
+    /// (summed over the components within the cut; the rest weigh less than 2⁻⁵³ of it): how
+    /// familiar the model is with the candidate — low where the recall extrapolates. −∞ when
+    /// every weight is.
+    ///
+    /// ```
+    /// use igmn_core::{Igmn, IgmnConfig, Region};
+    ///
+    /// let mut net = Igmn::new(IgmnConfig::classic(vec![
+    ///     Region::uniform("state", 1, 0.0, 1.0),
+    ///     Region::uniform("action", 1, -1.0, 1.0),
+    ///     Region::uniform("q", 1, -1.0, 1.0),
+    /// ]))?;
+    /// // Actions near 0.5 only.
+    /// for i in 0..200 {
+    ///     let (s, a) = ((i % 10) as f64 / 10.0, 0.5 + ((i * 7) % 11) as f64 / 100.0);
+    ///     net.learn(&[s, a, a - s])?;
+    /// }
+    /// let family = net.scalar_family(&["state"], &[0.4], &["action"], "q")?;
+    /// let (_, seen) = family.recall_with_density(&net, &[0.55])?;
+    /// let (_, unseen) = family.recall_with_density(&net, &[-0.8])?;
+    /// assert!(seen > unseen + 5.0);
+    /// # Ok::<(), igmn_core::IgmnError>(())
+    /// ```
+    pub fn recall_with_density(&self, net: &Igmn, varying_values: &[f64]) -> Result<(f64, f64)> {
         if net.generation != self.generation {
             return Err(IgmnError::StalePlan);
         }
@@ -570,7 +599,10 @@ impl ScalarFamily {
             // Every weight is −∞ (every component was reached): a uniform posterior.
             self.in_exact_order(st, &mut parts);
             let u = 1.0 / parts.len() as f64;
-            return Ok(parts.iter().map(|(_, _, mean)| u * mean).sum());
+            return Ok((
+                parts.iter().map(|(_, _, mean)| u * mean).sum(),
+                f64::NEG_INFINITY,
+            ));
         }
         // Below the cut a weight is 0 (posterior_from_log's arithmetic): only those within it
         // enter the sums.
@@ -581,7 +613,10 @@ impl ScalarFamily {
             *l = (*l - m).exp();
             s += *l;
         }
-        Ok(parts.iter().map(|(_, p, mean)| (p / s) * mean).sum())
+        Ok((
+            parts.iter().map(|(_, p, mean)| (p / s) * mean).sum(),
+            m + s.ln(),
+        ))
     }
 
     /// Sorts `parts` (by position in the order) into the order of the exact bounds: by
