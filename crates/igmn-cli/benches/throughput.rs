@@ -107,6 +107,7 @@ fn main() {
                     jobs: 1,
                     model: model.to_str().unwrap().into(),
                     regions: None,
+                    column_delta: Vec::new(),
                     ranges: Some(Ranges::FromData),
                     config: cfg.clone(),
                     explicit: Vec::new(),

@@ -89,6 +89,12 @@ enum Cmd {
         /// paper's δ = 0.01 and ε_max = 0.1: --preset paper.
         #[arg(long, allow_negative_numbers = true, default_value_t = defaults().delta)]
         delta: f64,
+        /// Columns with a δ of their own, as COL=δ (comma-separated; column names or
+        /// indices), e.g. "bearing=0.05": each replaces --delta for its column, for a value
+        /// that must be told apart more finely (or more coarsely) than the others. Saved with
+        /// the model.
+        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+        column_delta: Vec<String>,
         /// Error-driven novelty (the paper's) instead of χ²: a row whose reconstruction is off
         /// by more than ε_max of a column's range (in any column) creates a component. Smaller
         /// ε_max: more components, each explaining rows more tightly [with --preset paper: 0.1].
@@ -534,6 +540,7 @@ const CONFIG_OPTIONS: &[&str] = &[
     "spread",
     "error_regions",
     "recency",
+    "column_delta",
 ];
 
 fn main() {
@@ -606,6 +613,7 @@ fn main() {
             ignore,
             classes,
             delta,
+            column_delta,
             eps_max,
             tau,
             beta,
@@ -711,6 +719,7 @@ fn main() {
                     jobs,
                     model,
                     regions,
+                    column_delta,
                     ignore,
                     classes,
                     ranges: match (range_from_data, ranges) {

@@ -163,6 +163,72 @@ fn learn_inspect_recall_recovers_the_sine() {
 }
 
 #[test]
+fn a_columns_own_delta_sets_its_initial_spread_and_is_checked() {
+    let d = Dir::new("column-delta");
+    let data = d.write("sine.csv", &sine_csv(300));
+    let model = d.path("m.igmn");
+    let (data, model) = (data.to_str().unwrap(), model.to_str().unwrap());
+    let learn = |extra: &[&str]| {
+        let mut a = vec![
+            "learn",
+            data,
+            "--model",
+            model,
+            "--range-from-data",
+            "--quiet",
+        ];
+        a.extend_from_slice(extra);
+        run(&a)
+    };
+    ok(&learn(&[
+        "--delta",
+        "0.2",
+        "--column-delta",
+        "y=0.02",
+        "--new",
+    ]));
+    let json = ok(&run(&["inspect", "--model", model, "--json"]));
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let cfg = &v["config"];
+    let lo_hi = |r: usize| {
+        let r = &cfg["regions"][r];
+        (r["min"][0].as_f64().unwrap(), r["max"][0].as_f64().unwrap())
+    };
+    let ((x0, x1), (y0, y1)) = (lo_hi(0), lo_hi(1));
+    let sigma: Vec<f64> = cfg["sigma_ini"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s.as_f64().unwrap())
+        .collect();
+    // σ_ini = δ·range: x at --delta, y at its own.
+    assert!((sigma[0] - 0.2 * (x1 - x0)).abs() < 1e-12, "{sigma:?}");
+    assert!((sigma[1] - 0.02 * (y1 - y0)).abs() < 1e-12, "{sigma:?}");
+    assert_eq!(cfg["regions"][1]["deltas"][0].as_f64(), Some(0.02));
+    assert!(cfg["regions"][0].get("deltas").is_none());
+    let text = ok(&run(&["inspect", "--model", model]));
+    assert!(text.contains("δ 0.02"), "{text}");
+    // Continuing a model with its own settings: the option would be ignored.
+    fails_with(
+        &learn(&["--column-delta", "y=0.05"]),
+        "--column-delta, --range-from-data would",
+    );
+    for (bad, why) in [
+        ("y", "is not COL=δ"),
+        ("z=0.1", "z"),
+        ("y=0", "δ must be a number > 0"),
+        ("y=abc", "is not a number"),
+        ("y=0.1,1=0.2", "given twice"),
+    ] {
+        fails_with(&learn(&["--column-delta", bad, "--new"]), why);
+    }
+    fails_with(
+        &learn(&["--column-delta", "y=0.1", "--ignore", "y", "--new"]),
+        "not learned",
+    );
+}
+
+#[test]
 fn cluster_gives_one_component_per_blob() {
     let d = Dir::new("blobs");
     // Four well-separated blobs, visited one after another (a data flow).

@@ -30,6 +30,9 @@ struct RegionOut {
     columns: Vec<String>,
     min: Vec<f64>,
     max: Vec<f64>,
+    /// Each column's own δ (`learn --column-delta`), when the region has them.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    deltas: Vec<f64>,
 }
 
 /// The configuration in the spellings of `igmn learn`'s flags.
@@ -103,6 +106,7 @@ fn config_out(net: &Igmn) -> ConfigOut {
                 columns: r.labels.clone(),
                 min: r.min.clone(),
                 max: r.max.clone(),
+                deltas: r.deltas.clone(),
             })
             .collect(),
         delta: raw.delta,
@@ -277,9 +281,15 @@ pub fn inspect(model: &str, json: bool, summary: bool) -> Result<()> {
             .zip(&r.max)
             .map(|(a, b)| format!("[{}, {}]", fmt_num(*a), fmt_num(*b)))
             .collect();
+        let own = if r.deltas.is_empty() {
+            String::new()
+        } else {
+            let d: Vec<String> = r.deltas.iter().map(|v| fmt_num(*v)).collect();
+            format!("  δ {}", d.join(" "))
+        };
         let _ = writeln!(
             text,
-            "  {:<12} columns [{}]  domain {}",
+            "  {:<12} columns [{}]  domain {}{own}",
             r.name,
             r.columns.join(", "),
             dom.join(" ")

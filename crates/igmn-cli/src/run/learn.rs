@@ -25,6 +25,8 @@ pub struct LearnArgs {
     pub model: String,
     /// `--regions` specification.
     pub regions: Option<String>,
+    /// `--column-delta` items, `COL=δ`.
+    pub column_delta: Vec<String>,
     /// Domains, required for a new model.
     pub ranges: Option<Ranges>,
     /// The configuration built from the options (regions are filled in here).
@@ -81,7 +83,8 @@ pub fn learn(args: LearnArgs) -> Result<()> {
                 "{} exists, so learning continues it with its own settings; --{} would be \
                  ignored (pass --new to start a new model)",
                 args.model,
-                given.join(", --")
+                // The flags' spelling (clap's ids use `_`).
+                given.join(", --").replace('_', "-")
             )));
         }
         load_model(&args.model)?
@@ -176,8 +179,11 @@ pub fn learn(args: LearnArgs) -> Result<()> {
                 fmt_num(delta)
             )));
         }
+        let own = column_deltas(&args.column_delta, &header, &learned, table.name())?;
+        let delta_of = |c: usize| own.iter().find(|(i, _)| *i == c).map_or(delta, |o| o.1);
         for s in &specs {
             for &c in &s.columns {
+                let delta = delta_of(c);
                 let w = hi[c] - lo[c];
                 let sd = delta * w;
                 let ordinary = w.is_finite() && (w * w).is_finite() && w * w > 0.0;
@@ -208,6 +214,11 @@ pub fn learn(args: LearnArgs) -> Result<()> {
         }
         let mut cfg = args.config.clone();
         cfg.regions = regions_of(&specs, &lo, &hi, &header);
+        for (r, s) in cfg.regions.iter_mut().zip(&specs) {
+            if s.columns.iter().any(|c| own.iter().any(|(i, _)| i == c)) {
+                r.deltas = s.columns.iter().map(|&c| delta_of(c)).collect();
+            }
+        }
         if args.paper_preset && cfg.error_regions.is_empty() {
             cfg.error_regions = igmn_core::IgmnConfig::paper(cfg.regions.clone()).error_regions;
         }
@@ -581,4 +592,50 @@ pub(crate) fn churns(created: u64, k: usize, rows: u64) -> Option<&'static str> 
     } else {
         None
     }
+}
+
+/// The `--column-delta` items `COL=δ` as (column index, δ): each column named once (by name or
+/// index), learned by the model, with a δ > 0.
+fn column_deltas(
+    items: &[String],
+    header: &[String],
+    learned: &[usize],
+    file: &str,
+) -> Result<Vec<(usize, f64)>> {
+    let mut out: Vec<(usize, f64)> = Vec::new();
+    for item in items.iter().map(|i| i.trim()).filter(|i| !i.is_empty()) {
+        let (col, d) = item.rsplit_once('=').ok_or_else(|| {
+            CliError::Usage(format!(
+                "--column-delta `{item}` is not COL=δ (e.g. bearing=0.05)"
+            ))
+        })?;
+        let c = ignored_columns(&[col.trim().to_string()], header, file)?[0];
+        let d: f64 = d.trim().parse().map_err(|_| {
+            CliError::Usage(format!(
+                "--column-delta `{item}`: `{}` is not a number",
+                d.trim()
+            ))
+        })?;
+        if !(d.is_finite() && d > 0.0) {
+            return Err(CliError::Usage(format!(
+                "--column-delta `{item}`: δ must be a number > 0 (a fraction of the column's \
+                 range), not {}",
+                fmt_num(d)
+            )));
+        }
+        if !learned.contains(&c) {
+            return Err(CliError::Usage(format!(
+                "--column-delta `{item}`: column `{}` is not learned by the model",
+                header[c]
+            )));
+        }
+        if out.iter().any(|(i, _)| *i == c) {
+            return Err(CliError::Usage(format!(
+                "--column-delta: column `{}` is given twice",
+                header[c]
+            )));
+        }
+        out.push((c, d));
+    }
+    Ok(out)
 }
