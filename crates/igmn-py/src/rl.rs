@@ -88,7 +88,7 @@ impl PyAgent {
 #[pymethods]
 impl PyAgent {
     #[new]
-    #[pyo3(signature = (state, action, q, gamma, *, actions="continuous", levels=None, refine=2, epsilon=None, temperature=None, target=None, q_max=None, min_exploration=0.0, seed=0, exploration_halflife=None, n_step=1, q_delta=None, preset=None, delta=None, eps_max=None, tau=None, beta=None, removal=None, rho=None, variance_floor=None, recency=None, error_regions=None))]
+    #[pyo3(signature = (state, action, q, gamma, *, actions="continuous", levels=None, refine=2, epsilon=None, temperature=None, target=None, q_max=None, min_exploration=0.0, seed=0, exploration_halflife=None, n_step=1, q_delta=None, state_deltas=None, support=0.0, preset=None, delta=None, eps_max=None, tau=None, beta=None, removal=None, rho=None, variance_floor=None, recency=None, error_regions=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         state: Vec<(f64, f64)>,
@@ -107,6 +107,8 @@ impl PyAgent {
         exploration_halflife: Option<f64>,
         n_step: usize,
         q_delta: Option<f64>,
+        state_deltas: Option<Vec<f64>>,
+        support: f64,
         preset: Option<&str>,
         delta: Option<f64>,
         eps_max: Option<f64>,
@@ -194,6 +196,8 @@ impl PyAgent {
             cfg.network.error_regions = e;
         }
         cfg.q_delta = q_delta;
+        cfg.state_deltas = state_deltas.unwrap_or_default();
+        cfg.support = support;
         cfg.gamma = gamma;
         cfg.target = choice(
             target,

@@ -173,3 +173,15 @@ def test_importing_without_gymnasium_says_what_to_install():
     code = "import sys; sys.modules['gymnasium'] = None\nimport igmn.rl"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode != 0 and "igmn[rl]" in out.stderr, out.stderr
+
+
+def test_a_state_values_own_delta_and_the_preference_for_known_actions_are_checked():
+    agent = igmn.rl.Agent([(0, 1), (-3, 3)], [(-1, 1)], (-1, 1), 0.9, actions="search",
+                          levels=3, epsilon=0.0, state_deltas=[0.2, 0.01], support=0.1)
+    a = agent.start([0.5, 0.0])
+    assert a.shape == (1,) and -1.0 <= a[0] <= 1.0
+    for bad, message in [({"state_deltas": [0.1]}, "one value per state value"),
+                         ({"support": -1.0}, "known actions")]:
+        with pytest.raises(ValueError, match=message):
+            igmn.rl.Agent([(0, 1), (-3, 3)], [(-1, 1)], (-1, 1), 0.9, actions="search",
+                          levels=3, **bad)

@@ -127,6 +127,8 @@ class Agent:
         exploration_halflife: Optional[float] = ...,
         n_step: int = ...,
         q_delta: Optional[float] = ...,
+        state_deltas: Optional[Sequence[float]] = ...,
+        support: float = ...,
         preset: Optional[str] = ...,
         delta: Optional[float] = ...,
         eps_max: Optional[float] = ...,
