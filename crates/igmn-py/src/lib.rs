@@ -209,7 +209,8 @@ fn check_rows(data: &[f64], n: usize, want: usize, what: &str) -> PyResult<()> {
 /// `Igmn(regions, *, delta=…, eps_max=…, …)` with `regions` a list of `(name, dim, lo, hi)`
 /// (lo and hi a number or one per value: the approximate domain of each value, the paper's eq. 2),
 /// or `Igmn.from_data(Z, regions=[(name, dim), …])` to take the domains from data. The options
-/// are the `igmn learn` flags with `_` for `-`; `None` means the library's default.
+/// are the `igmn learn` flags with `_` for `-`; `None` means the library's default;
+/// `region_delta={name: δ or [δ per value]}` gives regions (or their values) a δ of their own.
 #[pyclass(module = "igmn._igmn", name = "Igmn")]
 #[derive(Clone)]
 struct PyIgmn {
@@ -305,7 +306,7 @@ impl PyIgmn {
 #[pymethods]
 impl PyIgmn {
     #[new]
-    #[pyo3(signature = (regions, *, delta=None, eps_max=None, tau=None, beta=None, reconstruction=None, removal=None, rho=None, v_min=None, sp_min=None, update=None, posterior=None, after_create=None, pd_loss=None, raw_densities=false, engine=None, parallelism=None, refresh_every=None, variance_floor=None))]
+    #[pyo3(signature = (regions, *, delta=None, eps_max=None, tau=None, beta=None, reconstruction=None, removal=None, rho=None, v_min=None, sp_min=None, update=None, posterior=None, after_create=None, pd_loss=None, raw_densities=false, engine=None, parallelism=None, refresh_every=None, variance_floor=None, region_delta=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         regions: Vec<Bound<'_, PyTuple>>,
@@ -327,8 +328,9 @@ impl PyIgmn {
         parallelism: Option<&str>,
         refresh_every: Option<u32>,
         variance_floor: Option<f64>,
+        region_delta: Option<std::collections::HashMap<String, Bound<'_, PyAny>>>,
     ) -> PyResult<Self> {
-        let regions = regions
+        let mut regions = regions
             .iter()
             .map(|t| {
                 if t.len() != 4 && t.len() != 5 {
@@ -367,6 +369,21 @@ impl PyIgmn {
                 Ok(Region::new(name, lo, hi).with_labels(labels))
             })
             .collect::<PyResult<Vec<_>>>()?;
+        // A region's own δ (a number) or one per value (a list), replacing `delta` there.
+        for (name, d) in region_delta.into_iter().flatten() {
+            let Some(r) = regions.iter_mut().find(|r| r.name == name) else {
+                return Err(bad(format!("region_delta: no region named `{name}`")));
+            };
+            if let Ok(v) = d.extract::<f64>() {
+                r.delta = Some(v);
+            } else if let Ok(v) = d.extract::<Vec<f64>>() {
+                r.deltas = v;
+            } else {
+                return Err(bad(format!(
+                    "region_delta[`{name}`]: a number or a list of numbers (one per value)"
+                )));
+            }
+        }
         let mut c = IgmnConfig::new(regions);
         if let Some(d) = delta {
             c.delta = d;

@@ -99,6 +99,17 @@ def test_options_reach_the_network_and_bad_options_raise_value_error():
             igmn.Igmn(regions)
 
 
+def test_a_regions_own_delta_sets_its_initial_spread():
+    regions = [("a", 1, 0.0, 10.0), ("b", 2, 0.0, 1.0)]
+    net = igmn.Igmn(regions, delta=0.1, region_delta={"a": 0.01, "b": [0.2, 0.05]})
+    net.learn([5.0, 0.5, 0.5])
+    # One component at the vector with C = diag(σ_ini²), σ_ini = δ·range per value.
+    assert np.allclose(np.diag(net.covariances[0]), [0.1**2, 0.2**2, 0.05**2])
+    for bad in [{"c": 0.1}, {"b": [0.1]}, {"a": "fine"}, {"a": -0.1}]:
+        with pytest.raises(ValueError):
+            igmn.Igmn(regions, region_delta=bad)
+
+
 def test_bad_input_raises_and_leaves_the_model_unchanged():
     net = net_xy(delta=0.05)
     net.learn_many(sine(100))

@@ -55,6 +55,7 @@ class Igmn:
         parallelism: Optional[str] = None,
         refresh_every: Optional[int] = None,
         variance_floor: Optional[float] = None,
+        region_delta: Optional[dict[str, Union[float, Sequence[float]]]] = None,
     ) -> None: ...
     def learn(self, z: Array) -> Optional[int]:
         """Learns one vector; returns the id of the component it created, or None."""
