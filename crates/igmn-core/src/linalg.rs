@@ -391,27 +391,6 @@ pub(crate) fn chol_inverse(l: &[f64], n: usize, out: &mut [f64]) {
     chol_inverse_with(l, n, out, &mut col);
 }
 
-/// The diagonal of A⁻¹ from A's Cholesky factor `l` (A = LLᵀ), into `out` (resized to n):
-/// (A⁻¹)_jj = ‖W e_j‖² with W = L⁻¹, column by column (n³/6 multiply-adds).
-pub(crate) fn chol_inverse_diag(l: &[f64], n: usize, out: &mut Vec<f64>) {
-    out.clear();
-    let mut w = vec![0.0; n];
-    for j in 0..n {
-        // Column j of W solves L·w = e_j; w is zero above j.
-        w[j] = 1.0 / l[j * n + j];
-        let mut norm = w[j] * w[j];
-        for i in j + 1..n {
-            let mut s = 0.0;
-            for k in j..i {
-                s -= l[i * n + k] * w[k];
-            }
-            w[i] = s / l[i * n + i];
-            norm += w[i] * w[i];
-        }
-        out.push(norm);
-    }
-}
-
 /// [`chol_inverse`] with a caller-supplied buffer of `n²` values: W = L⁻¹ (a triangular
 /// inverse, n³/6 multiply-adds), then A⁻¹ = WᵀW on the lower triangle only (n³/6), mirrored:
 /// a third of the work of solving for each of the n columns, and exactly symmetric.
@@ -564,24 +543,6 @@ pub(crate) mod faer_kernels {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn the_inverse_diagonal_is_the_full_inverses() {
-        // A = [[4, 2, 0.4], [2, 3, 0.6], [0.4, 0.6, 2]]: its inverse's diagonal, by hand
-        // (cofactors over det = 15.04): 5.64, 7.84 and 8 divided by it.
-        let a = [4.0, 2.0, 0.4, 2.0, 3.0, 0.6, 0.4, 0.6, 2.0];
-        let mut l = a;
-        assert!(cholesky_in_place(&mut l, 3));
-        let mut d = Vec::new();
-        chol_inverse_diag(&l, 3, &mut d);
-        let det = 4.0 * (3.0 * 2.0 - 0.36) - 2.0 * (2.0 * 2.0 - 0.24) + 0.4 * (1.2 - 1.2);
-        for (got, cof) in d
-            .iter()
-            .zip([3.0 * 2.0 - 0.36, 4.0 * 2.0 - 0.16, 12.0 - 4.0])
-        {
-            assert!((got - cof / det).abs() < 1e-14, "{got} vs {}", cof / det);
-        }
-    }
 
     #[test]
     fn inv_quad_is_b_m_inverse_b_and_refuses_an_indefinite_matrix() {

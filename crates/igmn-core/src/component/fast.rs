@@ -139,10 +139,6 @@ impl Component {
         self.materialize();
         self.pending_v.clear();
         self.pending_v.extend(u.iter().map(|x| root * x));
-        // C' = a·C + b·eeᵀ on the diagonal: 1/C'_ii = v/(a + b·e_i²·v) for v = 1/C_ii.
-        for (v, ei) in self.var_inv.iter_mut().zip(e) {
-            *v = super::sane(*v / (a + b * (ei * ei) * *v));
-        }
         match ctx.kernel {
             // Deferred into the next scoring pass (see `pending`).
             Kernel::Scalar => self.pending = Some(Pending { sigma, scale }),
@@ -267,7 +263,6 @@ impl Component {
             self.log_det = -linalg::chol_logdet(&l, d);
             self.cond = 1.0 / min_pivot_ratio(&l, &self.mat, d);
             self.since_refresh = 0;
-            self.var_inv_from(&l);
             Some(floored)
         })
     }
@@ -286,9 +281,6 @@ impl Component {
                 for (i, s) in ctx.sigma_ini.iter().enumerate() {
                     self.mat[i * d + i] = 1.0 / (s * s);
                 }
-                self.var_inv.clear();
-                self.var_inv
-                    .extend(ctx.sigma_ini.iter().map(|s| super::sane(1.0 / (s * s))));
                 self.log_det = ctx.log_det_ini;
                 self.pending = None;
                 self.since_refresh = 0;
@@ -296,26 +288,6 @@ impl Component {
                 effect.refreshed = Some(f64::INFINITY);
                 effect.repaired = true;
             }
-        }
-    }
-
-    /// Fast engine: [`Component::var_inv`] from a factorisation of the true Λ, nothing else
-    /// changed (after a transform or a load); left empty when Λ does not factor.
-    pub fn derive_var_inv(&mut self) {
-        let d = self.dim();
-        let mut l = self.true_mat().into_owned();
-        if linalg::cholesky_in_place(&mut l, d) {
-            self.var_inv_from(&l);
-        } else {
-            self.var_inv.clear();
-        }
-    }
-
-    /// [`Component::var_inv`] from the Cholesky factor `l` of Λ.
-    fn var_inv_from(&mut self, l: &[f64]) {
-        linalg::chol_inverse_diag(l, self.dim(), &mut self.var_inv);
-        for v in self.var_inv.iter_mut() {
-            *v = super::sane(1.0 / *v);
         }
     }
 

@@ -58,12 +58,6 @@ pub(crate) struct Component {
     /// The vector v = √|s|·u of the pending update (kept allocated between updates).
     #[serde(skip)]
     pub pending_v: Vec<f64>,
-    /// Fast engine: 1/C_ii for the diagonal of C = Λ⁻¹, stepped with every rank-one update
-    /// (C_ii ← a·C_ii + b·e_i²) and re-derived from every factorisation, for the bound of
-    /// [`crate::ScalarFamily`]; 0 where not a positive finite number, empty when not known
-    /// (the naive engine).
-    #[serde(skip)]
-    pub var_inv: Vec<f64>,
 }
 
 /// A deferred rank-one update `Λ ← (Λ − σ·v vᵀ)·scale` (σ = ±1), v in `Component::pending_v`.
@@ -123,12 +117,6 @@ pub(crate) struct UpdateEffect {
     pub changed: bool,
 }
 
-/// An entry of [`Component::var_inv`]: `v` if positive and finite, else 0 (no bound).
-#[inline]
-pub(crate) fn sane(v: f64) -> f64 {
-    if v > 0.0 && v.is_finite() { v } else { 0.0 }
-}
-
 /// Coefficients (a, b) of `C' = a·C + b·e eᵀ` for a learning rate ω.
 #[inline]
 pub(crate) fn update_coefficients(form: UpdateForm, omega: f64) -> (f64, f64) {
@@ -152,10 +140,6 @@ impl Component {
                 Engine::Naive => s * s,
             };
         }
-        let var_inv = match engine {
-            Engine::Fast => sigma_ini.iter().map(|s| sane(1.0 / (s * s))).collect(),
-            Engine::Naive => Vec::new(),
-        };
         Component {
             id,
             mean: z.to_vec(),
@@ -169,7 +153,6 @@ impl Component {
             silenced: false,
             pending: None,
             pending_v: Vec::new(),
-            var_inv,
         }
     }
 
@@ -234,7 +217,6 @@ impl Component {
             silenced: false,
             pending: None,
             pending_v: Vec::new(),
-            var_inv: Vec::new(),
         };
         if engine == Engine::Fast {
             linalg::chol_inverse(&l, d, &mut comp.mat);

@@ -375,8 +375,6 @@ impl Igmn {
                 c.refresh().ok_or_else(|| {
                     IgmnError::Numerical(format!("component {id} does not factor after the map"))
                 })?;
-            } else if engine == Engine::Fast {
-                c.derive_var_inv();
             }
             out.push(c);
         }

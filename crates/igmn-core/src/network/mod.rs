@@ -120,13 +120,6 @@ impl Igmn {
         next_id: u64,
         stats: Stats,
     ) -> Self {
-        let mut comps = comps;
-        if cfg.raw().engine == crate::config::Engine::Fast {
-            // Not saved: derived from Λ (the diagonal bound of a scalar family reads it).
-            for c in comps.iter_mut().filter(|c| c.var_inv.len() != c.dim()) {
-                c.derive_var_inv();
-            }
-        }
         Igmn {
             cfg,
             comps,
@@ -364,69 +357,5 @@ mod underflow_tests {
             assert_eq!(x.exp().to_bits(), 0, "exp({x})");
         }
         assert!((UNDERFLOW + 2.0).exp() > 0.0);
-    }
-}
-
-#[cfg(test)]
-mod diagonal_tests {
-    use crate::{Igmn, IgmnConfig, Novelty, Region, Removal, UpdateForm};
-
-    /// Every component's tracked 1/C_ii against the diagonal of its true precision's inverse.
-    fn check(net: &Igmn, when: &str) {
-        let d = net.dim();
-        for c in &net.comps {
-            assert_eq!(c.var_inv.len(), d, "{when}: component {} not tracked", c.id);
-            let cov = crate::linalg::spd_inverse(&c.true_mat(), d).expect("positive definite");
-            for i in 0..d {
-                let want = 1.0 / cov[i * d + i];
-                let got = c.var_inv[i];
-                assert!(
-                    (got - want).abs() <= 1e-9 * want,
-                    "{when}: component {}, dimension {i}: {got} against {want}",
-                    c.id
-                );
-            }
-        }
-    }
-
-    #[test]
-    fn the_tracked_diagonal_follows_every_change_of_the_covariance() {
-        for (form, floor, recency) in [
-            (UpdateForm::Exact, None, 0.0),
-            (UpdateForm::Paper, None, 0.0),
-            (UpdateForm::Exact, Some(0.5), 0.05),
-        ] {
-            let mut cfg = IgmnConfig::classic(vec![
-                Region::uniform("x", 2, 0.0, 1.0),
-                Region::uniform("y", 1, -1.0, 1.0),
-            ])
-            .delta(0.1)
-            .novelty(Novelty::ChiSquare { beta: 0.05 })
-            .removal(Removal::Off)
-            .update_form(form)
-            .recency(recency)
-            .refresh_every(7);
-            if let Some(f) = floor {
-                cfg = cfg.variance_floor(f);
-            }
-            let mut net = Igmn::new(cfg).unwrap();
-            let vals = crate::linalg::small_kernel_tests::vals(3 * 600, 3);
-            for z in vals.chunks_exact(3) {
-                let (a, b) = ((z[0] + 3.0) / 6.0, (z[1] + 3.0) / 6.0);
-                net.learn(&[a, b, (3.0 * a).sin() * b + 0.1 * z[2]])
-                    .unwrap();
-            }
-            let when = format!("{form:?}, floor {floor:?}, recency {recency}");
-            assert!(net.len() > 3, "{when}: {} components", net.len());
-            check(&net, &format!("{when}, learned"));
-            let back = Igmn::from_bytes(&net.to_bytes().unwrap()).unwrap();
-            check(&back, &format!("{when}, reloaded"));
-            net.transform_region("x", &[0.0, -2.0, 0.5, 0.0], &[1.0, 0.0])
-                .unwrap();
-            check(&net, &format!("{when}, transformed"));
-            let (a, b) = (net.comps[0].id, net.comps[1].id);
-            net.merge_components(a, b).unwrap();
-            check(&net, &format!("{when}, merged"));
-        }
     }
 }
