@@ -205,6 +205,38 @@ fn the_soccer_target_setting_reaches_the_agent() {
     );
 }
 
+#[test]
+fn each_sonars_own_delta_reaches_the_agent_and_is_checked() {
+    use igmn_rl::RlError;
+    use igmn_rl::soccer::IgmnSoccer;
+    for s in presets() {
+        assert!(s.sonar_deltas.is_empty() && s.support == 0.0);
+    }
+    let mut s = IgmnSoccer::ours();
+    s.sonar_deltas = vec![0.2, 0.2, 0.1, 0.1, 0.1, 0.1, 0.2, 0.2];
+    let task = s.task();
+    let agent = s.agent(&task, 0).unwrap();
+    // σ_ini = δ·range: sonars over 0.1–5 m (4.9 m), the bearing over 2π at its own 0.05.
+    let sigma = agent.network().config().sigma_ini();
+    for (i, d) in s.sonar_deltas.iter().enumerate() {
+        assert!(
+            (sigma[i] - d * 4.9).abs() < 1e-12,
+            "sonar {i}: {}",
+            sigma[i]
+        );
+    }
+    assert!((sigma[8] - 0.05 * std::f64::consts::TAU).abs() < 1e-12);
+    s.sonar_deltas = vec![0.1; 3];
+    assert!(matches!(
+        s.agent(&task, 0),
+        Err(RlError::Dimension {
+            expected: 8,
+            got: 3,
+            ..
+        })
+    ));
+}
+
 /// `IgmnSoccer::taught_episodes`: the first episodes are the sonar chaser's (with ε = 0, the
 /// same endings as the chaser's baseline on the same placements; the baseline task has no
 /// shaping, so the returns differ), the agent learns from them, and then it plays itself (the
