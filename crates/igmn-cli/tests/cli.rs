@@ -106,12 +106,22 @@ fn parse_csv(text: &str) -> (Vec<String>, Vec<Vec<f64>>) {
     (head, rows)
 }
 
+/// A folder with `sine.csv` of `n` rows, and the paths of that file and of a model `m.igmn`.
+fn sine_dir(tag: &str, n: usize) -> (Dir, String, String) {
+    let d = Dir::new(tag);
+    let data = d
+        .write("sine.csv", &sine_csv(n))
+        .to_str()
+        .unwrap()
+        .to_string();
+    let model = d.path("m.igmn").to_str().unwrap().to_string();
+    (d, data, model)
+}
+
 #[test]
 fn learn_inspect_recall_recovers_the_sine() {
-    let d = Dir::new("sine");
-    let data = d.write("sine.csv", &sine_csv(2000));
-    let model = d.path("m.igmn");
-    let (data, model) = (data.to_str().unwrap(), model.to_str().unwrap());
+    let (_d, data, model) = sine_dir("sine", 2000);
+    let (data, model) = (data.as_str(), model.as_str());
     ok(&run(&[
         "learn",
         data,
@@ -164,10 +174,8 @@ fn learn_inspect_recall_recovers_the_sine() {
 
 #[test]
 fn a_columns_own_delta_sets_its_initial_spread_and_is_checked() {
-    let d = Dir::new("column-delta");
-    let data = d.write("sine.csv", &sine_csv(300));
-    let model = d.path("m.igmn");
-    let (data, model) = (data.to_str().unwrap(), model.to_str().unwrap());
+    let (_d, data, model) = sine_dir("column-delta", 300);
+    let (data, model) = (data.as_str(), model.as_str());
     let learn = |extra: &[&str]| {
         let mut a = vec![
             "learn",
