@@ -469,7 +469,7 @@ impl IgmnAgent {
             .collect()
     }
 
-    /// Q̂ of candidate actions and the search's score of each: Q̂ itself, or with
+    /// Q̂ of candidate actions and the search's score of each: Q̂ itself (a copy), or with
     /// [`AgentConfig::support`] Q̂ + support·ln p(s, a).
     fn scored_with(
         &self,
@@ -492,7 +492,8 @@ impl IgmnAgent {
     }
 
     /// The search of [`Actions::Search`]: every candidate evaluated, in order (the grid, then
-    /// the refinements), with its Q̂. The best is the first of largest Q̂.
+    /// the refinements), with its Q̂ and its score (see [`IgmnAgent::scored_with`]). The best is
+    /// the first of largest score; the refinements start from it.
     fn search(&self, s: &[f64], levels: usize, refine: usize) -> Result<Search, RlError> {
         let bounds = &self.cfg.action;
         let na = bounds.len();

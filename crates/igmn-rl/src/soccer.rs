@@ -587,7 +587,7 @@ impl IgmnSoccer {
             for (d, s) in deltas.iter_mut().zip(&self.sonar_deltas) {
                 *d = *s;
             }
-            if let (Some(d), Some(_)) = (bearing, task.goal_bearing) {
+            if let Some(d) = bearing {
                 *deltas.last_mut().expect("the bearing's domain") = d;
             }
             cfg.state_deltas = deltas;
