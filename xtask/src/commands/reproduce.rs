@@ -288,21 +288,14 @@ pub fn run(names: &[String], quick: bool, out: Option<PathBuf>) -> Result<(), St
                 // The machine's speed just after this experiment (its state changes within
                 // a run: a slow spell can last minutes). Not counted in its wall time; a
                 // failed calibration is recorded, and the other experiments still run.
-                let speed = |threads| match calibrate(threads) {
-                    Ok((us, _)) => serde_json::json!(us),
-                    Err(err) => serde_json::json!(format!("calibration failed: {err}")),
-                };
-                let (one, two) = (speed(1), speed(2));
+                let after = speeds(calibrate(1), calibrate(2));
                 timings.insert(
                     e.name.to_string(),
                     serde_json::json!({
                         "wall_s": (secs * 10.0).round() / 10.0,
                         "quick": quick,
                         "in_results_json": measured,
-                        "calibration_after": {
-                            "us_per_vector": one,
-                            "two_threads_us_per_vector": two,
-                        },
+                        "calibration_after": after,
                     }),
                 );
                 summary.push(format!("  {:<11} ok      {secs:>7.1} s", e.name));
@@ -327,8 +320,7 @@ pub fn run(names: &[String], quick: bool, out: Option<PathBuf>) -> Result<(), St
             o.insert("share".into(), ((share * 1000.0).round() / 1000.0).into());
         }
     }
-    let end = calibration().unwrap_or_else(|err| serde_json::json!({ "error": err }));
-    timings.insert("calibration".into(), end);
+    timings.insert("calibration".into(), calibration());
     write(
         &timings_path,
         &format!(
@@ -778,18 +770,42 @@ fn beyond(dir: &Path) -> String {
 /// a deterministic stream) into a new network, µs per vector, the best of 5 — on one thread,
 /// and on both threads at once (each its own copy; the slower thread's time), since the
 /// experiments run on two threads and a slow second core shows only there.
-fn calibration() -> Result<serde_json::Value, String> {
-    let (one, units) = calibrate(1)?;
-    let (two, _) = calibrate(2)?;
-    Ok(serde_json::json!({
-        "what": format!(
-            "learning 20000 fixed vectors of D = 11 (200 clusters) into a new network (δ 0.03, χ² β 0.1; \
-             {units} components at the end), best of 5: on one thread, and on two threads at once \
-             (one copy each, the slower's time)"
-        ),
-        "us_per_vector": one,
-        "two_threads_us_per_vector": two,
-    }))
+fn calibration() -> serde_json::Value {
+    let one = calibrate(1);
+    let units = one.as_ref().map_or(0, |&(_, units)| units);
+    let mut c = speeds(one, calibrate(2));
+    c["what"] = format!(
+        "learning 20000 fixed vectors of D = 11 (200 clusters) into a new network (δ 0.03, χ² β 0.1; \
+         {units} components at the end), best of 5: on one thread, and on two threads at once \
+         (one copy each, the slower's time)"
+    )
+    .into();
+    c
+}
+
+/// One calibration record, the same shape after each experiment and at the run's end:
+/// `us_per_vector` and `two_threads_us_per_vector` (µs, or null when that timing failed), and
+/// `error` (what failed) only when one did.
+fn speeds(
+    one: Result<(f64, usize), String>,
+    two: Result<(f64, usize), String>,
+) -> serde_json::Value {
+    let mut errors = Vec::new();
+    let mut us = |r: Result<(f64, usize), String>| match r {
+        Ok((us, _)) => serde_json::json!(us),
+        Err(err) => {
+            errors.push(err);
+            serde_json::Value::Null
+        }
+    };
+    let mut c = serde_json::json!({
+        "us_per_vector": us(one),
+        "two_threads_us_per_vector": us(two),
+    });
+    if !errors.is_empty() {
+        c["error"] = format!("calibration failed: {}", errors.join("; ")).into();
+    }
+    c
 }
 
 /// The calibration workload on `threads` threads at once: (µs per vector of the slowest
@@ -963,7 +979,7 @@ fn assemble(dir: &Path) -> Result<String, String> {
 
 #[cfg(test)]
 mod tests {
-    use super::{Verdict, at, collect_timings, glance, glance_rows, relink};
+    use super::{Verdict, at, collect_timings, glance, glance_rows, relink, speeds};
 
     #[test]
     fn verdicts_follow_the_tolerance_and_paths_index_arrays() {
@@ -1023,5 +1039,18 @@ mod tests {
             relink(s, "soccer"),
             "![a](soccer/fig.png) see [docs](../docs/rl.md) and ![b](x/y.png)"
         );
+    }
+
+    #[test]
+    fn a_calibration_record_has_one_shape_whether_or_not_a_timing_failed() {
+        let ok = speeds(Ok((5.5, 200)), Ok((6.5, 200)));
+        assert_eq!(
+            ok,
+            serde_json::json!({ "us_per_vector": 5.5, "two_threads_us_per_vector": 6.5 })
+        );
+        let failed = speeds(Ok((5.5, 200)), Err("a thread panicked".into()));
+        assert_eq!(failed["us_per_vector"], 5.5);
+        assert!(failed["two_threads_us_per_vector"].is_null());
+        assert_eq!(failed["error"], "calibration failed: a thread panicked");
     }
 }
