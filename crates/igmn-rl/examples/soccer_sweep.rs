@@ -66,6 +66,12 @@ fn main() {
     if let Some(v) = num("BEARING_DELTA") {
         s.bearing_delta = Some(v);
     }
+    if let Some(v) = num("PERSIST") {
+        s.persistence = v;
+    }
+    if let Some(v) = num("BALL_BEARING") {
+        s.ball_bearing = Some(v);
+    }
     if let Some(v) = num("SUPPORT") {
         s.support = v;
     }

@@ -128,6 +128,12 @@ pub struct AgentConfig {
     /// chosen. The TD targets use Q̂ alone. [`Actions::Search`] only.
     #[serde(default)]
     pub support: f64,
+    /// Hysteresis of the greedy choice (0, the default: none): the episode's previous action
+    /// joins the search's candidates and is kept unless another candidate scores more than
+    /// `persistence` above it, so that two actions whose Q̂ differ by less cannot alternate
+    /// from one step to the next. Q̂ units. [`Actions::Search`] only.
+    #[serde(default)]
+    pub persistence: f64,
 }
 
 impl AgentConfig {
@@ -145,6 +151,7 @@ impl AgentConfig {
             actions: Actions::Continuous,
             min_exploration: 0.0,
             support: 0.0,
+            persistence: 0.0,
             q_max: QMax::Global,
             seed: 0,
             exploration_halflife: None,
@@ -259,6 +266,9 @@ impl AgentConfig {
         if !(self.support >= 0.0 && self.support.is_finite()) {
             return bad("the preference for known actions must be finite and ≥ 0");
         }
+        if !(self.persistence >= 0.0 && self.persistence.is_finite()) {
+            return bad("the persistence of the greedy choice must be finite and ≥ 0");
+        }
         if let Actions::Discrete {
             levels,
             exploration,
@@ -347,6 +357,9 @@ pub struct IgmnAgent {
     pending: std::collections::VecDeque<(Vec<f64>, Vec<f64>, f64)>,
     /// Episodes started (the exploration's decay counts them).
     episodes: u64,
+    /// The action `act` chose last in this episode ([`AgentConfig::persistence`]).
+    #[serde(default)]
+    previous: Option<Vec<f64>>,
 }
 
 /// See [`IgmnAgent`]'s `q_cache`.
@@ -395,6 +408,7 @@ impl IgmnAgent {
             q_cache: None,
             pending: Default::default(),
             episodes: 0,
+            previous: None,
         })
     }
 
@@ -422,6 +436,7 @@ impl IgmnAgent {
     /// follows the count). The episode harness calls it.
     pub fn start_episode(&mut self) {
         self.episodes += 1;
+        self.previous = None;
     }
 
     /// Episodes started so far.
@@ -669,10 +684,24 @@ impl IgmnAgent {
                 refine,
                 exploration,
             } => {
-                let (mut cands, mut q, score, family) = self.search(s, levels, refine)?;
+                let (mut cands, mut q, mut score, family) = self.search(s, levels, refine)?;
+                // The previous action, kept unless a candidate beats it by the margin.
+                let mut kept = None;
+                if let (true, Some(f), Some(prev)) =
+                    (self.cfg.persistence > 0.0, &family, self.previous.as_ref())
+                {
+                    let (qp, sp) = self.scored_with(f, std::slice::from_ref(prev))?;
+                    let best = score.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                    if sp[0] + self.cfg.persistence >= best {
+                        kept = Some(cands.len());
+                    }
+                    cands.push(prev.clone());
+                    q.extend(qp);
+                    score.extend(sp);
+                }
                 let pick = match self.exploration_now(exploration) {
                     Exploration::EpsilonGreedy(eps) if self.rng.uniform() < eps => None,
-                    Exploration::EpsilonGreedy(_) => Some(argmax(&score)),
+                    Exploration::EpsilonGreedy(_) => Some(kept.unwrap_or_else(|| argmax(&score))),
                     Exploration::Softmax(tau) => Some(self.softmax_pick(&score, tau)),
                 };
                 let a: Vec<f64> = match pick {
@@ -696,6 +725,9 @@ impl IgmnAgent {
                     actions: cands,
                     q,
                 });
+                if self.cfg.persistence > 0.0 {
+                    self.previous = Some(a.clone());
+                }
                 Ok(a)
             }
             Actions::Discrete {
@@ -1008,6 +1040,54 @@ mod tests {
         assert!((0.2..=0.4).contains(&known), "{known}");
         let mut bad = cfg;
         bad.support = -1.0;
+        assert!(matches!(IgmnAgent::new(bad), Err(RlError::Config(_))));
+    }
+
+    #[test]
+    fn persistence_keeps_the_previous_action_until_another_is_better_by_the_margin() {
+        // Q = 1 + a at states near 0 and 1 − a near 1: the greedy action is +1 at one, −1 at
+        // the other.
+        let cfg = AgentConfig::new(vec![(0.0, 1.0)], vec![(-1.0, 1.0)], (-2.0, 3.0), 0.9)
+            .network(
+                IgmnConfig::classic(Vec::new())
+                    .removal(Removal::Off)
+                    .delta(0.05)
+                    .novelty(Novelty::ChiSquare { beta: 1e-6 }),
+            )
+            .actions(Actions::Search {
+                levels: 3,
+                refine: 0,
+                exploration: Exploration::EpsilonGreedy(0.0),
+            });
+        let learned = |persistence: f64| {
+            let mut c = cfg.clone();
+            c.persistence = persistence;
+            let mut agent = IgmnAgent::new(c).unwrap();
+            for i in 0..400 {
+                let near_one = i % 2 == 1;
+                let s = if near_one { 0.95 } else { 0.05 } + 0.01 * (i % 5) as f64;
+                let a = -1.0 + 2.0 * ((i * 7) % 11) as f64 / 10.0;
+                let q = if near_one { 1.0 - a } else { 1.0 + a };
+                agent.learn(&[s], &[a], q, Next::Terminal).unwrap();
+            }
+            agent
+        };
+        let mut plain = learned(0.0);
+        assert_eq!(plain.act(&[0.07]).unwrap(), [1.0]);
+        assert_eq!(plain.act(&[0.97]).unwrap(), [-1.0]);
+        // At 0.97 the previous +1 is worth 0 and −1 is worth 2: a margin below that gap
+        // changes nothing.
+        let mut small = learned(1.0);
+        assert_eq!(small.act(&[0.07]).unwrap(), [1.0]);
+        assert_eq!(small.act(&[0.97]).unwrap(), [-1.0]);
+        // A margin above it keeps the first action, until a new episode forgets it.
+        let mut sticky = learned(10.0);
+        assert_eq!(sticky.act(&[0.07]).unwrap(), [1.0]);
+        assert_eq!(sticky.act(&[0.97]).unwrap(), [1.0]);
+        sticky.start_episode();
+        assert_eq!(sticky.act(&[0.97]).unwrap(), [-1.0]);
+        let mut bad = cfg;
+        bad.persistence = f64::NAN;
         assert!(matches!(IgmnAgent::new(bad), Err(RlError::Config(_))));
     }
 

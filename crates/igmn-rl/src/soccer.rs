@@ -48,6 +48,11 @@ pub struct SoccerTask {
     /// [`GoalBearing`] says where it comes from. A stated deviation: the paper's agent sees the
     /// sonars only.
     pub goal_bearing: Option<GoalBearing>,
+    /// When set, the observation gains one more value after the goal's bearing (if any): the
+    /// bearing of the ball's centre from the robot's heading (rad, in (−π, π]), from the true
+    /// poses — what a camera that sees the ball gives, noise-free here. A stated deviation: the
+    /// paper's agent finds the ball with its sonars, which see nothing behind ±90°.
+    pub ball_bearing: bool,
     phi: f64,
 }
 
@@ -62,6 +67,7 @@ impl SoccerTask {
             ball_shaping: 0.0,
             shaping_gamma: 1.0,
             goal_bearing: None,
+            ball_bearing: false,
             phi: 0.0,
         }
     }
@@ -73,22 +79,22 @@ impl SoccerTask {
             GoalBearing::Seen => self.game.robot.pose,
             GoalBearing::DeadReckoned => self.game.robot.odom,
         };
-        let g = self.game.goal_centre();
-        let b = (g.y - p.y).atan2(g.x - p.x) - p.theta;
-        // Wrapped into (−π, π] — not igmn_sim's `wrap_angle`, whose [−π, π) would read a goal
-        // straight behind the robot as −π.
-        let w = b - std::f64::consts::TAU * (b / std::f64::consts::TAU).round();
-        if w <= -std::f64::consts::PI {
-            w + std::f64::consts::TAU
-        } else {
-            w
-        }
+        bearing_from(p, self.game.goal_centre())
     }
 
-    /// The sonars, then the goal's bearing when [`SoccerTask::goal_bearing`] is set.
+    /// The bearing of the ball's centre from the robot's true heading (rad, in (−π, π]).
+    pub fn ball_bearing_now(&self) -> f64 {
+        bearing_from(self.game.robot.pose, self.game.ball.pos)
+    }
+
+    /// The sonars, then the goal's bearing when [`SoccerTask::goal_bearing`] is set, then the
+    /// ball's when [`SoccerTask::ball_bearing`] is.
     fn observation(&self, mut sonars: Vec<f64>) -> Vec<f64> {
         if let Some(source) = self.goal_bearing {
             sonars.push(self.bearing(source));
+        }
+        if self.ball_bearing {
+            sonars.push(self.ball_bearing_now());
         }
         sonars
     }
@@ -118,7 +124,9 @@ impl SoccerTask {
 
 impl Environment for SoccerTask {
     fn observation_dim(&self) -> usize {
-        self.game.observation_dim() + usize::from(self.goal_bearing.is_some())
+        self.game.observation_dim()
+            + usize::from(self.goal_bearing.is_some())
+            + usize::from(self.ball_bearing)
     }
     fn action_dim(&self) -> usize {
         2
@@ -166,6 +174,18 @@ impl Environment for SoccerTask {
             terminal: matches!(outcome, Outcome::Goal | Outcome::Out),
             truncated: outcome == Outcome::Timeout,
         })
+    }
+}
+
+/// The bearing of `target` from the pose's heading (rad), wrapped into (−π, π] — not
+/// igmn_sim's `wrap_angle`, whose [−π, π) would read a target straight behind as −π.
+fn bearing_from(p: igmn_sim::Pose, target: igmn_sim::Vec2) -> f64 {
+    let b = (target.y - p.y).atan2(target.x - p.x) - p.theta;
+    let w = b - std::f64::consts::TAU * (b / std::f64::consts::TAU).round();
+    if w <= -std::f64::consts::PI {
+        w + std::f64::consts::TAU
+    } else {
+        w
     }
 }
 
@@ -431,6 +451,12 @@ pub struct IgmnSoccer {
     /// The search's preference for actions the model knows ([`AgentConfig::support`]; 0,
     /// every preset: none).
     pub support: f64,
+    /// When `Some(δ)`, the agent also sees the ball's bearing ([`SoccerTask::ball_bearing`],
+    /// domain ±π) with that δ of its own (a stated deviation; `None` in every preset).
+    pub ball_bearing: Option<f64>,
+    /// The greedy choice's hysteresis ([`AgentConfig::persistence`], Q̂ units; 0, every
+    /// preset: none).
+    pub persistence: f64,
 }
 
 impl Default for IgmnSoccer {
@@ -478,6 +504,8 @@ impl IgmnSoccer {
             bearing_delta: Some(0.05),
             sonar_deltas: Vec::new(),
             support: 0.0,
+            ball_bearing: None,
+            persistence: 0.0,
         };
         s.shaping = s.still_kappa();
         s
@@ -555,6 +583,7 @@ impl IgmnSoccer {
         t.ball_shaping = self.ball_shaping;
         t.shaping_gamma = self.gamma();
         t.goal_bearing = self.goal_bearing;
+        t.ball_bearing = self.ball_bearing.is_some();
         t
     }
 
@@ -566,6 +595,9 @@ impl IgmnSoccer {
         if task.goal_bearing.is_some() {
             domains.push((-std::f64::consts::PI, std::f64::consts::PI));
         }
+        if task.ball_bearing {
+            domains.push((-std::f64::consts::PI, std::f64::consts::PI));
+        }
         let mut cfg = AgentConfig::new(domains, bounds, self.q, self.gamma())
             .target(self.target)
             .network(self.network.clone())
@@ -573,6 +605,7 @@ impl IgmnSoccer {
         cfg.n_step = self.n_step;
         cfg.q_delta = self.q_delta;
         cfg.support = self.support;
+        cfg.persistence = self.persistence;
         let sonars = task.game.observation_dim();
         if !self.sonar_deltas.is_empty() && self.sonar_deltas.len() != sonars {
             return Err(RlError::Dimension {
@@ -582,13 +615,18 @@ impl IgmnSoccer {
             });
         }
         let bearing = self.bearing_delta.filter(|_| task.goal_bearing.is_some());
-        if bearing.is_some() || !self.sonar_deltas.is_empty() {
+        let ball = self.ball_bearing.filter(|_| task.ball_bearing);
+        if bearing.is_some() || ball.is_some() || !self.sonar_deltas.is_empty() {
             let mut deltas = vec![self.network.delta; cfg.state.len()];
             for (d, s) in deltas.iter_mut().zip(&self.sonar_deltas) {
                 *d = *s;
             }
+            // The goal's bearing follows the sonars, the ball's comes last.
             if let Some(d) = bearing {
-                *deltas.last_mut().expect("the bearing's domain") = d;
+                deltas[sonars] = d;
+            }
+            if let Some(d) = ball {
+                *deltas.last_mut().expect("the ball bearing's domain") = d;
             }
             cfg.state_deltas = deltas;
         }

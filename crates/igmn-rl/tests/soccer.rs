@@ -383,3 +383,40 @@ fn the_goal_bearing_follows_the_robots_pose_and_reaches_the_agent() {
         plain + 2 + 1
     );
 }
+
+#[test]
+fn the_ball_bearing_follows_the_poses_and_reaches_the_agent_with_its_delta() {
+    use igmn_rl::soccer::IgmnSoccer;
+    use std::f64::consts::{PI, TAU};
+    for s in presets() {
+        assert!(s.ball_bearing.is_none() && s.persistence == 0.0);
+        assert!(!s.task().ball_bearing);
+    }
+    let mut s = IgmnSoccer::ours();
+    s.ball_bearing = Some(0.1);
+    let mut task = s.task();
+    let plain = SoccerTask::new(10).observation_dim();
+    assert_eq!(task.observation_dim(), plain + 2);
+    let obs = task.reset(4);
+    // After the goal's bearing: the ball's, from the robot at (−6, 0) facing +x.
+    let (r, b) = (task.game.robot.pose, task.game.ball.pos);
+    let want = (b.y - r.y).atan2(b.x - r.x) - r.theta;
+    assert_eq!(obs.len(), plain + 2);
+    assert!(
+        (obs[plain + 1] - want).abs() < 1e-12,
+        "{} {want}",
+        obs[plain + 1]
+    );
+    // A ball straight behind the robot reads +π, one to its right negative.
+    task.game.ball.pos = igmn_sim::Vec2::new(r.x - 2.0, r.y);
+    assert!((task.ball_bearing_now() - PI).abs() < 1e-12);
+    task.game.ball.pos = igmn_sim::Vec2::new(r.x + 1.0, r.y - 1.0);
+    assert!((task.ball_bearing_now() + 0.25 * PI).abs() < 1e-12);
+    // The agent's state region: sonars, the goal's bearing at its δ 0.05, the ball's at 0.1.
+    let agent = s.agent(&task, 0).unwrap();
+    let sigma = agent.network().config().sigma_ini();
+    assert_eq!(agent.network().dim(), plain + 2 + 2 + 1);
+    assert!((sigma[plain] - 0.05 * TAU).abs() < 1e-12);
+    assert!((sigma[plain + 1] - 0.1 * TAU).abs() < 1e-12);
+    assert!((sigma[0] - 0.2 * 4.9).abs() < 1e-12);
+}
