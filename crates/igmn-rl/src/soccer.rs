@@ -696,7 +696,16 @@ pub fn soccer_run(
             let mut learner = Taught {
                 agent: &mut agent,
                 cap: s.unit_cap,
-                teacher: BearingChaser::new(bounds[0].1, BEARING_CHASER_GAIN),
+                // Without the goal's bearing a ninth value would be the ball's: gain 0 is
+                // the sonar chaser whatever it reads there.
+                teacher: BearingChaser::new(
+                    bounds[0].1,
+                    if s.goal_bearing.is_some() {
+                        BEARING_CHASER_GAIN
+                    } else {
+                        0.0
+                    },
+                ),
                 bounds,
                 epsilon: s.epsilon,
                 rng: &mut teach_rng,
