@@ -66,6 +66,9 @@ fn main() {
     if let Some(v) = num("BEARING_DELTA") {
         s.bearing_delta = Some(v);
     }
+    if let Some(v) = num("EPS_FLOOR") {
+        s.exploration_floor = v;
+    }
     if let Some(v) = num("PERSIST") {
         s.persistence = v;
     }

@@ -134,6 +134,11 @@ pub struct AgentConfig {
     /// from one step to the next. Q̂ units. [`Actions::Search`] only.
     #[serde(default)]
     pub persistence: f64,
+    /// The smallest ε the half-life decays an ε-greedy exploration to (0, the default: it
+    /// decays towards 0): a random action keeps that probability however long the agent
+    /// has learned.
+    #[serde(default)]
+    pub exploration_floor: f64,
 }
 
 impl AgentConfig {
@@ -152,6 +157,7 @@ impl AgentConfig {
             min_exploration: 0.0,
             support: 0.0,
             persistence: 0.0,
+            exploration_floor: 0.0,
             q_max: QMax::Global,
             seed: 0,
             exploration_halflife: None,
@@ -268,6 +274,9 @@ impl AgentConfig {
         }
         if !(self.persistence >= 0.0 && self.persistence.is_finite()) {
             return bad("the persistence of the greedy choice must be finite and ≥ 0");
+        }
+        if !(0.0..=1.0).contains(&self.exploration_floor) {
+            return bad("the exploration floor ε must lie in [0, 1]");
         }
         if let Actions::Discrete {
             levels,
@@ -451,7 +460,9 @@ impl IgmnAgent {
         };
         let f = 0.5f64.powf(self.episodes.saturating_sub(1) as f64 / h);
         match e {
-            Exploration::EpsilonGreedy(eps) => Exploration::EpsilonGreedy(eps * f),
+            Exploration::EpsilonGreedy(eps) => {
+                Exploration::EpsilonGreedy((eps * f).max(self.cfg.exploration_floor.min(eps)))
+            }
             // A temperature that halves, kept positive.
             Exploration::Softmax(t) => Exploration::Softmax((t * f).max(f64::MIN_POSITIVE)),
         }
@@ -1089,6 +1100,32 @@ mod tests {
         let mut bad = cfg;
         bad.persistence = f64::NAN;
         assert!(matches!(IgmnAgent::new(bad), Err(RlError::Config(_))));
+    }
+
+    #[test]
+    fn the_exploration_decays_to_its_floor_and_never_above_the_configured_epsilon() {
+        let mut cfg = AgentConfig::new(vec![(0.0, 1.0)], vec![(-1.0, 1.0)], (0.0, 1.0), 0.9);
+        cfg.exploration_halflife = Some(1.0);
+        let eps_after = |cfg: &AgentConfig, eps: f64, episodes: u64| {
+            let mut agent = IgmnAgent::new(cfg.clone()).unwrap();
+            for _ in 0..episodes {
+                agent.start_episode();
+            }
+            match agent.exploration_now(Exploration::EpsilonGreedy(eps)) {
+                Exploration::EpsilonGreedy(e) => e,
+                Exploration::Softmax(_) => unreachable!(),
+            }
+        };
+        // Without a floor: 0.3 halved nine times after ten episodes.
+        assert_eq!(eps_after(&cfg, 0.3, 10), 0.3 / 512.0);
+        cfg.exploration_floor = 0.05;
+        assert_eq!(eps_after(&cfg, 0.3, 2), 0.15);
+        assert_eq!(eps_after(&cfg, 0.3, 10), 0.05);
+        // A greedy agent (ε 0) stays greedy, and ε below the floor is kept.
+        assert_eq!(eps_after(&cfg, 0.0, 10), 0.0);
+        assert_eq!(eps_after(&cfg, 0.01, 10), 0.01);
+        cfg.exploration_floor = 1.5;
+        assert!(matches!(IgmnAgent::new(cfg), Err(RlError::Config(_))));
     }
 
     #[test]

@@ -457,6 +457,9 @@ pub struct IgmnSoccer {
     /// The greedy choice's hysteresis ([`AgentConfig::persistence`], Q̂ units; 0, every
     /// preset: none).
     pub persistence: f64,
+    /// The smallest ε the exploration decays to ([`AgentConfig::exploration_floor`]; 0, every
+    /// preset).
+    pub exploration_floor: f64,
 }
 
 impl Default for IgmnSoccer {
@@ -506,6 +509,7 @@ impl IgmnSoccer {
             support: 0.0,
             ball_bearing: None,
             persistence: 0.0,
+            exploration_floor: 0.0,
         };
         s.shaping = s.still_kappa();
         s
@@ -606,6 +610,7 @@ impl IgmnSoccer {
         cfg.q_delta = self.q_delta;
         cfg.support = self.support;
         cfg.persistence = self.persistence;
+        cfg.exploration_floor = self.exploration_floor;
         let sonars = task.game.observation_dim();
         if !self.sonar_deltas.is_empty() && self.sonar_deltas.len() != sonars {
             return Err(RlError::Dimension {
