@@ -1015,22 +1015,28 @@ mod tests {
         assert!(matches!(IgmnAgent::new(bad), Err(RlError::Config(_))));
     }
 
-    #[test]
-    fn a_preference_for_known_actions_keeps_the_search_near_the_data() {
-        // Actions only in [0.2, 0.4], with Q = 1 + a: one linear model, whose extrapolation
-        // puts the largest Q̂ at the bound a = 1, where nothing was seen.
-        let cfg = AgentConfig::new(vec![(0.0, 1.0)], vec![(-1.0, 1.0)], (-2.0, 2.0), 0.9)
+    /// A greedy searching agent (3 levels, `refine` rounds) over one state and one action in
+    /// [0, 1] × [−1, 1], Q over `q`, with the network's δ and a strict χ² test.
+    fn greedy_search(delta: f64, q: (f64, f64), refine: usize) -> AgentConfig {
+        AgentConfig::new(vec![(0.0, 1.0)], vec![(-1.0, 1.0)], q, 0.9)
             .network(
                 IgmnConfig::classic(Vec::new())
                     .removal(Removal::Off)
-                    .delta(0.2)
+                    .delta(delta)
                     .novelty(Novelty::ChiSquare { beta: 1e-6 }),
             )
             .actions(Actions::Search {
                 levels: 3,
-                refine: 2,
+                refine,
                 exploration: Exploration::EpsilonGreedy(0.0),
-            });
+            })
+    }
+
+    #[test]
+    fn a_preference_for_known_actions_keeps_the_search_near_the_data() {
+        // Actions only in [0.2, 0.4], with Q = 1 + a: one linear model, whose extrapolation
+        // puts the largest Q̂ at the bound a = 1, where nothing was seen.
+        let cfg = greedy_search(0.2, (-2.0, 2.0), 2);
         let learned = |support: f64| {
             let mut c = cfg.clone();
             c.support = support;
@@ -1058,18 +1064,7 @@ mod tests {
     fn persistence_keeps_the_previous_action_until_another_is_better_by_the_margin() {
         // Q = 1 + a at states near 0 and 1 − a near 1: the greedy action is +1 at one, −1 at
         // the other.
-        let cfg = AgentConfig::new(vec![(0.0, 1.0)], vec![(-1.0, 1.0)], (-2.0, 3.0), 0.9)
-            .network(
-                IgmnConfig::classic(Vec::new())
-                    .removal(Removal::Off)
-                    .delta(0.05)
-                    .novelty(Novelty::ChiSquare { beta: 1e-6 }),
-            )
-            .actions(Actions::Search {
-                levels: 3,
-                refine: 0,
-                exploration: Exploration::EpsilonGreedy(0.0),
-            });
+        let cfg = greedy_search(0.05, (-2.0, 3.0), 0);
         let learned = |persistence: f64| {
             let mut c = cfg.clone();
             c.persistence = persistence;
