@@ -40,6 +40,11 @@ impl Environment for Watched<'_> {
     }
 }
 
+/// The distance between (ax, ay) and (bx, by).
+fn dist(ax: f64, ay: f64, bx: f64, by: f64) -> f64 {
+    ((ax - bx).powi(2) + (ay - by).powi(2)).sqrt()
+}
+
 /// One traced episode's ending and what the trace shows.
 struct Ending {
     kind: &'static str,
@@ -94,31 +99,13 @@ fn main() {
                 g.outcome == igmn_sim::soccer::Outcome::Out,
             );
             let frac = |v: &[bool]| v.iter().filter(|&&b| b).count() as f64 / v.len().max(1) as f64;
+            let line = 0.5 * g.params.field_length;
             let t = task.trace.take().expect("traced");
-            if let Ok(dir) = std::env::var("TRACES") {
-                let rows: Vec<String> = t
-                    .iter()
-                    .zip(std::iter::once(&true).chain(&seen))
-                    .map(|(p, v)| format!("{},{},{},{},{}", p[0], p[1], p[2], p[3], u8::from(*v)))
-                    .collect();
-                let name = format!(
-                    "{dir}/{seed}-{ep}-{}.csv",
-                    if goal {
-                        "goal"
-                    } else if out {
-                        "out"
-                    } else {
-                        "timeout"
-                    }
-                );
-                std::fs::write(name, rows.join("\n")).expect("a trace file");
-            }
-            let d = |p: [f64; 4]| ((p[0] - p[2]).powi(2) + (p[1] - p[3]).powi(2)).sqrt();
             let last = t[t.len() - 1];
             let kind = if goal {
                 "goal"
             } else if out {
-                if last[2] > 8.9 {
+                if last[2] > line - 0.1 {
                     "out over the goal line"
                 } else {
                     "out over a side or own line"
@@ -126,17 +113,31 @@ fn main() {
             } else {
                 "timeout"
             };
+            if let Ok(dir) = std::env::var("TRACES") {
+                let rows: Vec<String> = t
+                    .iter()
+                    .zip(std::iter::once(&true).chain(&seen))
+                    .map(|(p, v)| format!("{},{},{},{},{}", p[0], p[1], p[2], p[3], u8::from(*v)))
+                    .collect();
+                let tag = if out { "out" } else { kind };
+                let name = format!("{dir}/{seed}-{ep}-{tag}.csv");
+                std::fs::write(name, rows.join("\n")).expect("a trace file");
+            }
             // Decisions of 0.5 s: the last 100 s are the last 200 rows.
             let from = t.len().saturating_sub(200);
             let moved = |i: usize, j: usize| {
                 t[from..]
                     .windows(2)
-                    .map(|w| ((w[1][i] - w[0][i]).powi(2) + (w[1][j] - w[0][j]).powi(2)).sqrt())
+                    .map(|w| dist(w[1][i], w[1][j], w[0][i], w[0][j]))
                     .sum::<f64>()
             };
             ends.push(Ending {
                 kind,
-                contact: t.iter().filter(|&&p| d(p) < 0.5).count() as f64 / t.len() as f64,
+                contact: t
+                    .iter()
+                    .filter(|p| dist(p[0], p[1], p[2], p[3]) < 0.5)
+                    .count() as f64
+                    / t.len() as f64,
                 ball_moved_last100: moved(2, 3),
                 robot_moved_last100: moved(0, 1),
                 ball_end: [last[2], last[3]],
@@ -147,14 +148,13 @@ fn main() {
                     &t[from..]
                         .windows(3)
                         .map(|w| {
-                            let back =
-                                ((w[2][0] - w[0][0]).powi(2) + (w[2][1] - w[0][1]).powi(2)).sqrt();
+                            let back = dist(w[2][0], w[2][1], w[0][0], w[0][1]);
                             let still = w[2][2] == w[0][2] && w[2][3] == w[0][3];
                             back < 0.05 && still
                         })
                         .collect::<Vec<_>>(),
                 ),
-                near_line: last[2] > 7.5,
+                near_line: last[2] > line - 1.5,
             });
         }
         ends
@@ -185,8 +185,7 @@ fn main() {
             100.0 * mean(&|e| f64::from(u8::from(e.near_line))),
         );
     }
-    // Timeouts by where the ball lies: the robot lost it (no contact in the last 100 s) or is
-    // still at it.
+    // Timeouts in which the ball still moved (the robot at it) against those where it lay.
     let timeouts: Vec<&&Ending> = all.iter().filter(|e| e.kind == "timeout").collect();
     let still_moving = timeouts
         .iter()
