@@ -300,125 +300,6 @@ pub(crate) fn cholesky_in_place(m: &mut [f64], n: usize) -> bool {
     true
 }
 
-/// bᵀM⁻¹b for a 3 × 3 symmetric `M` given by its lower triangle (a00; a10 a11; a20 a21 a22), by
-/// LDLᵀ without square roots, and whether every pivot was positive and finite (M numerically
-/// definite; when not, the value is meaningless). Branch-free, so a loop over many matrices
-/// vectorises ([`inv_quad3_batch`]); [`inv_quad`] uses the same operations, so both give the same
-/// bits.
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn inv_quad3(
-    a00: f64,
-    a10: f64,
-    a11: f64,
-    a20: f64,
-    a21: f64,
-    a22: f64,
-    b0: f64,
-    b1: f64,
-    b2: f64,
-) -> (f64, bool) {
-    let pos = |d: f64| d > 0.0 && d.is_finite();
-    let i0 = 1.0 / a00;
-    let (l10, l20) = (a10 * i0, a20 * i0);
-    let p1 = a11 - l10 * a10;
-    let i1 = 1.0 / p1;
-    let l21 = (a21 - l20 * a10) * i1;
-    let p2 = a22 - l20 * a20 - l21 * l21 * p1;
-    let z0 = b0;
-    let z1 = b1 - l10 * z0;
-    let z2 = b2 - l20 * z0 - l21 * z1;
-    let q = z0 * z0 * i0 + z1 * z1 * i1 + z2 * z2 / p2;
-    (q, pos(a00) & pos(p1) & pos(p2))
-}
-
-/// The columns of many 3 × 3 problems of [`inv_quad3`] (one entry per problem in each), and a
-/// log constant per problem: [`inv_quad3_batch`] turns them into bounds.
-#[derive(Debug, Default)]
-pub(crate) struct InvQuad3Cols {
-    /// The log constant c of each problem (−∞: a bound of −∞).
-    pub c: Vec<f64>,
-    /// The lower triangle of M, row by row.
-    pub m: [Vec<f64>; 6],
-    /// b.
-    pub b: [Vec<f64>; 3],
-}
-
-impl InvQuad3Cols {
-    /// Columns for `n` problems, all zero until [`InvQuad3Cols::set`].
-    pub fn zeros(n: usize) -> Self {
-        InvQuad3Cols {
-            c: vec![0.0; n],
-            m: std::array::from_fn(|_| vec![0.0; n]),
-            b: std::array::from_fn(|_| vec![0.0; n]),
-        }
-    }
-
-    /// Writes problem `j`.
-    #[inline(always)]
-    pub fn set(&mut self, j: usize, c: f64, m: [f64; 6], b: [f64; 3]) {
-        self.c[j] = c;
-        for (col, x) in self.m.iter_mut().zip(m) {
-            col[j] = x;
-        }
-        for (col, x) in self.b.iter_mut().zip(b) {
-            col[j] = x;
-        }
-    }
-}
-
-/// Per problem of `cols`, c + ½ bᵀM⁻¹b plus a slack of 10⁻⁹(1 + |that| + |bᵀM⁻¹b|) for the
-/// rounding of the two ways of computing it; −∞ when c is −∞; +∞ when M is not numerically
-/// definite or the result is NaN. One loop without branches over the columns (it vectorises,
-/// the divisions four at a time), the same bits as one problem at a time.
-pub(crate) fn inv_quad3_batch(cols: &InvQuad3Cols, out: &mut Vec<f64>) {
-    let n = cols.c.len();
-    out.clear();
-    out.resize(n, 0.0);
-    // Four problems per step, lane by lane (the same operations as one at a time).
-    const L: usize = 4;
-    let lanes = |v: &[f64], j: usize| -> [f64; L] { v[j..j + L].try_into().expect("4 lanes") };
-    let one = |j: usize| -> f64 {
-        let [a00, a10, a11, a20, a21, a22] = &cols.m;
-        let [b0, b1, b2] = &cols.b;
-        let (q, ok) = inv_quad3(
-            a00[j], a10[j], a11[j], a20[j], a21[j], a22[j], b0[j], b1[j], b2[j],
-        );
-        finish(cols.c[j], q, ok)
-    };
-    let mut j = 0;
-    while j + L <= n {
-        let [a00, a10, a11, a20, a21, a22] = cols.m.each_ref().map(|v| lanes(v, j));
-        let [b0, b1, b2] = cols.b.each_ref().map(|v| lanes(v, j));
-        let c = lanes(&cols.c, j);
-        let o: [f64; L] = std::array::from_fn(|l| {
-            let (q, ok) = inv_quad3(
-                a00[l], a10[l], a11[l], a20[l], a21[l], a22[l], b0[l], b1[l], b2[l],
-            );
-            finish(c[l], q, ok)
-        });
-        out[j..j + L].copy_from_slice(&o);
-        j += L;
-    }
-    for (jj, o) in out.iter_mut().enumerate().skip(j) {
-        *o = one(jj);
-    }
-}
-
-/// One bound of [`inv_quad3_batch`] from its log constant, bᵀM⁻¹b and whether M was definite.
-#[inline(always)]
-fn finish(c: f64, q: f64, ok: bool) -> f64 {
-    let ub = c + 0.5 * q;
-    let bound = ub + 1e-9 * (1.0 + ub.abs() + q.abs());
-    let bound = if ok { bound } else { f64::INFINITY };
-    let bound = if bound.is_nan() { f64::INFINITY } else { bound };
-    if c == f64::NEG_INFINITY {
-        f64::NEG_INFINITY
-    } else {
-        bound
-    }
-}
-
 /// bᵀM⁻¹b for a small symmetric positive-definite `m` (n × n, row-major, n ≤ 4), by LDLᵀ
 /// without square roots. `None` when a pivot is not positive (not numerically definite).
 pub(crate) fn inv_quad(m: &[f64], b: &[f64], n: usize) -> Option<f64> {
@@ -426,8 +307,26 @@ pub(crate) fn inv_quad(m: &[f64], b: &[f64], n: usize) -> Option<f64> {
     let pos = |d: f64| d > 0.0 && d.is_finite();
     if n == 3 {
         // Unrolled (two actions and the target: the usual case).
-        let (q, ok) = inv_quad3(m[0], m[3], m[4], m[6], m[7], m[8], b[0], b[1], b[2]);
-        return ok.then_some(q);
+        let (a00, a10, a11, a20, a21, a22) = (m[0], m[3], m[4], m[6], m[7], m[8]);
+        if !pos(a00) {
+            return None;
+        }
+        let i0 = 1.0 / a00;
+        let (l10, l20) = (a10 * i0, a20 * i0);
+        let p1 = a11 - l10 * a10;
+        if !pos(p1) {
+            return None;
+        }
+        let i1 = 1.0 / p1;
+        let l21 = (a21 - l20 * a10) * i1;
+        let p2 = a22 - l20 * a20 - l21 * l21 * p1;
+        if !pos(p2) {
+            return None;
+        }
+        let z0 = b[0];
+        let z1 = b[1] - l10 * z0;
+        let z2 = b[2] - l20 * z0 - l21 * z1;
+        return Some(z0 * z0 * i0 + z1 * z1 * i1 + z2 * z2 / p2);
     }
     // l[i][k] (k < i) and the pivots; z = L⁻¹b as it goes.
     let mut l = [[0.0f64; 4]; 4];
@@ -664,48 +563,6 @@ mod tests {
             bad[(n - 1) * n + n - 1] = -1.0;
             assert_eq!(inv_quad(&bad, &b, n), None, "n {n}");
         }
-    }
-
-    #[test]
-    fn the_batched_bounds_are_those_of_one_problem_at_a_time_to_the_bit() {
-        // Seven problems (a step of four and three left over): definite ones at varied scales,
-        // an indefinite one (+∞), a log constant of −∞ (−∞ whatever M is) and a NaN in b (+∞).
-        let base = spd(3);
-        let mut cols = InvQuad3Cols::zeros(7);
-        let mut want = Vec::new();
-        for j in 0..7 {
-            let s = 1.0 + j as f64 * 0.37;
-            let mut m: Vec<f64> = base.iter().map(|x| x * s).collect();
-            if j == 3 {
-                m[8] = -2.0;
-            }
-            let mut b = [0.3 * s, -1.1 + j as f64, 0.7 / s];
-            if j == 6 {
-                b[1] = f64::NAN;
-            }
-            let c = if j == 5 { f64::NEG_INFINITY } else { -3.0 + j as f64 };
-            cols.set(j, c, [m[0], m[3], m[4], m[6], m[7], m[8]], b);
-            let bound = if c == f64::NEG_INFINITY {
-                f64::NEG_INFINITY
-            } else {
-                match inv_quad(&m, &b, 3) {
-                    Some(q) => {
-                        let ub = c + 0.5 * q;
-                        ub + 1e-9 * (1.0 + ub.abs() + q.abs())
-                    }
-                    None => f64::INFINITY,
-                }
-            };
-            want.push(if bound.is_nan() { f64::INFINITY } else { bound });
-        }
-        let mut got = Vec::new();
-        inv_quad3_batch(&cols, &mut got);
-        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-        assert_eq!(bits(&got), bits(&want));
-        assert_eq!(got[3], f64::INFINITY);
-        assert_eq!(got[5], f64::NEG_INFINITY);
-        assert_eq!(got[6], f64::INFINITY);
-        assert!(got[0].is_finite() && got[4].is_finite());
     }
 
     fn spd(n: usize) -> Vec<f64> {

@@ -129,8 +129,7 @@ impl Igmn {
         let mut e_f = vec![0.0; f.len()];
         let mut u = vec![0.0; d];
         let fast = self.engine() == Engine::Fast;
-        let mut cols = linalg::InvQuad3Cols::zeros(if nv == 2 { k } else { 0 });
-        for (j, c) in self.comps.iter().enumerate() {
+        for c in &self.comps {
             // Λ and, in the fast engine, its pending rank-one update (σ, scale, v): the true
             // precision is (Λ − σ·v vᵀ)·scale, read entry by entry as `rank_one_scaled` writes
             // it instead of materialised (K copies of a D × D matrix per family).
@@ -188,26 +187,7 @@ impl Igmn {
             }
             // The bound: over all e_V (and e_t), eᵀΛe = c + 2bᵀy + yᵀMy with y = (e_V, e_t)
             // is smallest at c − bᵀM⁻¹b, so the candidate's part −½(quad_v − lin²/λ_tt) of the
-            // log weight is at most ½ bᵀM⁻¹b. With two varying values (M of 3 × 3, the usual
-            // case) every component's bound is computed after this loop, in one vectorised pass
-            // of the same operations (the same bits).
-            if nv == 2 {
-                cols.set(
-                    j,
-                    log_const,
-                    [
-                        r[lvv_at],
-                        r[lvv_at + 2],
-                        r[lvv_at + 3],
-                        r[lam_v_at],
-                        r[lam_v_at + 1],
-                        ltt,
-                    ],
-                    [r[g_at], r[g_at + 1], r[LIN_F]],
-                );
-                recs.extend_from_slice(&r);
-                continue;
-            }
+            // log weight is at most ½ bᵀM⁻¹b.
             for a in 0..nv {
                 b_buf[a] = r[g_at + a];
                 m_buf[a * n1..a * n1 + nv]
@@ -235,9 +215,6 @@ impl Igmn {
             };
             bounds.push(if bound.is_nan() { f64::INFINITY } else { bound });
             recs.extend_from_slice(&r);
-        }
-        if nv == 2 {
-            linalg::inv_quad3_batch(&cols, &mut bounds);
         }
         // Decreasing bound, ties by index: a total order (f64::total_cmp's, as integers,
         // complemented so that ascending is decreasing), so the result does not depend on the
